@@ -1,0 +1,52 @@
+# cpt — make targets. Each bootstraps what it needs on a fresh clone and is idempotent.
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+BUILD  := build
+PKGS   := cpt_sim cpt_behaviors cpt_declare cpt_vision cpt_bringup
+MSGS   := $(wildcard src/cpt_interfaces/msg/*.msg)
+# A ROS domain of its own per `make test` run (PID-derived), and discovery on this host only.
+TEST_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(( $$$$ % 90 + 110 ))
+
+.PHONY: setup run test bench lint lock clean
+
+setup: $(VENV)/.packages
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.deps: requirements.txt constraints.txt | $(BIN)/python
+	$(BIN)/pip install --quiet --disable-pip-version-check -c constraints.txt -r requirements.txt
+	@touch $@
+
+$(VENV)/.interfaces: $(VENV)/.deps src/cpt_interfaces/CMakeLists.txt src/cpt_interfaces/package.xml $(MSGS) scripts/build_interfaces.sh
+	scripts/build_interfaces.sh $(VENV) $(BUILD)/cpt_interfaces
+	@touch $@
+
+$(VENV)/.packages: $(VENV)/.interfaces $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/setup.cfg src/$(p)/package.xml)
+	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach p,$(PKGS),-e src/$(p))
+	@touch $@
+
+run: setup
+	$(BIN)/cpt --version
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/cpt doctor
+
+test: setup
+	$(TEST_ENV) $(BIN)/python -m pytest -q tests src
+
+bench: setup
+	$(BIN)/cpt bench
+
+lint: setup
+	$(BIN)/ruff check src tests
+
+# Re-pin every dependency from requirements.txt in a scratch venv (needs the package index).
+lock:
+	rm -rf $(BUILD)/lockvenv && $(PYTHON) -m venv $(BUILD)/lockvenv
+	$(BUILD)/lockvenv/bin/pip install --quiet -r requirements.txt
+	{ echo "# Exact versions of every Python package cpt installs (pip freeze of a fresh make setup)."; \
+	  echo "# Regenerate: make lock (then review the diff)."; \
+	  $(BUILD)/lockvenv/bin/pip freeze --all | grep -v '^pip=='; } > constraints.txt
+
+clean:
+	rm -rf $(VENV) $(BUILD) .pytest_cache

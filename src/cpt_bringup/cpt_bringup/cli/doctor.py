@@ -1,0 +1,101 @@
+"""`cpt doctor`: prove the ROS 2 toolchain works here (messages, serialisation, Fast DDS between processes)."""
+
+from __future__ import annotations
+
+import json
+import time
+
+from cpt_bringup.errors import CptError
+
+COMMAND = "doctor"
+HELP = "check the ROS 2 toolchain: cpt_interfaces, serialisation, a two-process exchange"
+DESCRIPTION = (
+    "Round-trips every cpt_interfaces message through rclpy.serialization, then publishes "
+    "GuidanceCommand messages to a cpt_relay_node started as a separate process and checks "
+    "they come back over Fast DDS. Prints what it did; exit 1 if anything failed."
+)
+
+CPT_MESSAGES = ("Concentration", "GuidanceCommand", "Lcdp", "SourceIdentificationZone", "SourceVerification")
+
+
+def add_arguments(p):
+    p.add_argument("--count", type=int, default=5, help="messages to exchange through the relay (default 5)")
+    p.add_argument("--timeout", type=float, default=20.0, help="seconds to wait for the relay (default 20)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+def serialisation_roundtrip() -> dict[str, bool]:
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    import cpt_interfaces.msg as m
+
+    results = {}
+    for name in CPT_MESSAGES:
+        cls = getattr(m, name)
+        msg = cls()
+        msg.header.frame_id = "map"
+        msg.header.stamp.sec = 12
+        results[name] = deserialize_message(serialize_message(msg), cls) == msg
+    return results
+
+
+def relay_exchange(count: int, timeout: float) -> dict:
+    import subprocess
+
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from cpt_bringup import procs
+    from cpt_interfaces.msg import GuidanceCommand
+
+    args = [procs.executable("cpt_relay_node"), "--ros-args", "-r", "__node:=cpt_doctor_relay",
+            "-r", "in:=/cpt_doctor/out", "-r", "out:=/cpt_doctor/back",
+            "-p", "message_type:=cpt_interfaces/msg/GuidanceCommand"]
+    child = subprocess.Popen(args, env=procs.ros_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    rclpy.init()
+    node = rclpy.create_node("cpt_doctor")
+    got: list[GuidanceCommand] = []
+    qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(GuidanceCommand, "/cpt_doctor/out", qos)
+    node.create_subscription(GuidanceCommand, "/cpt_doctor/back", got.append, qos)
+    t0 = time.monotonic()
+    try:
+        while pub.get_subscription_count() == 0 or node.count_publishers("/cpt_doctor/back") == 0:
+            if child.poll() is not None:
+                raise CptError(f"cpt_relay_node exited with {child.returncode}: {child.stderr.read().strip()[-300:]}", 1)
+            if time.monotonic() - t0 > timeout:
+                raise CptError(f"cpt_relay_node not discovered within {timeout:.0f} s (DDS discovery)", 1)
+            rclpy.spin_once(node, timeout_sec=0.05)
+        t_discover = time.monotonic() - t0
+        time.sleep(0.2)  # let the relay's subscriber match our publisher's reliable writer
+        for i in range(count):
+            pub.publish(GuidanceCommand(behavior="doctor", active=True, heading=0.1 * i, speed=1.0))
+        t1 = time.monotonic()
+        while len(got) < count and time.monotonic() - t1 < timeout:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        ok = [abs(g.heading - 0.1 * i) < 1e-12 for i, g in enumerate(got)]
+        return {"sent": count, "received": len(got), "in_order": all(ok) and len(ok) == count,
+                "discovery_s": round(t_discover, 3), "relay_pid": child.pid}
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        procs.stop(child)
+
+
+def run(args) -> int:
+    import rclpy
+
+    ser = serialisation_roundtrip()
+    ex = relay_exchange(args.count, args.timeout)
+    ok = all(ser.values()) and ex["in_order"]
+    report = {"ok": ok, "rclpy": getattr(rclpy, "__version__", "jazzy"), "serialisation": ser, "exchange": ex}
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print("cpt doctor")
+        for name, good in ser.items():
+            print(f"  serialise/deserialise cpt_interfaces/msg/{name}: {'ok' if good else 'FAILED'}")
+        print(f"  two-process exchange via cpt_relay_node (pid {ex['relay_pid']}): sent {ex['sent']}, "
+              f"received {ex['received']} in order={ex['in_order']}, discovery {ex['discovery_s']} s")
+        print("  result:", "ok" if ok else "FAILED")
+    return 0 if ok else 1

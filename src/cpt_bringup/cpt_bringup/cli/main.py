@@ -1,0 +1,58 @@
+"""Entry point of the `cpt` console script: discovers subcommands and maps errors to exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+import cpt_bringup
+from cpt_bringup import cli as cli_pkg
+from cpt_bringup.errors import CptError
+
+
+def _subcommand_modules():
+    for info in sorted(pkgutil.iter_modules(cli_pkg.__path__), key=lambda i: i.name):
+        if info.name in ("main",) or info.name.startswith("_"):
+            continue
+        mod = importlib.import_module(f"{cli_pkg.__name__}.{info.name}")
+        if hasattr(mod, "COMMAND") and hasattr(mod, "run"):
+            yield mod
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cpt",
+        description="cpt: chemical plume tracing for an AUV on ROS 2 Jazzy "
+        "(Li et al., subsumption behaviors + SIZ_T source declaration).",
+    )
+    parser.add_argument("--version", action="version", version=f"cpt {cpt_bringup.__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for mod in _subcommand_modules():
+        p = sub.add_parser(mod.COMMAND, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP))
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args._run(args) or 0)
+    except CptError as exc:
+        print(f"cpt {args.command}: error: {exc}", file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        print(f"cpt {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""ROS-free algorithms of cpt_declare (numpy only; never imports rclpy)."""

@@ -1,0 +1,3 @@
+"""Source-Verification of cpt: fuzzy colour segmentation of camera images."""
+
+__version__ = "0.1.0"
