@@ -1,0 +1,49 @@
+"""`cpt bench`: run every benchmark module and print the figures (or one JSON object)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import pkgutil
+import sys
+import time
+
+from cpt_bringup import bench as bench_pkg
+
+COMMAND = "bench"
+HELP = "measure speed: simulator step, graph real-time factor, bag reading, vision fps"
+DESCRIPTION = (
+    "Runs each benchmark in cpt_bringup.bench and prints its figures. --json prints one JSON "
+    "object whose keys include sim_step_us, sim_realtime_factor, sim_speedup_vs_loop, "
+    "graph_realtime_factor, bag_read_msgs_per_s, record_overhead, vision_fps "
+    "(each present once the part it measures exists)."
+)
+
+
+def add_arguments(p):
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
+    p.add_argument("--only", nargs="*", metavar="NAME", help="run only these benchmark modules")
+
+
+def modules(only=None):
+    for info in sorted(pkgutil.iter_modules(bench_pkg.__path__), key=lambda i: i.name):
+        if info.name.startswith("_") or (only and info.name not in only):
+            continue
+        yield info.name, importlib.import_module(f"{bench_pkg.__name__}.{info.name}")
+
+
+def run(args) -> int:
+    results: dict = {}
+    for name, mod in modules(args.only):
+        t0 = time.perf_counter()
+        out = mod.run(quick=args.quick)
+        results.update(out)
+        if not args.json:
+            print(f"[{name}] ({time.perf_counter() - t0:.1f} s)")
+            for k, v in out.items():
+                print(f"  {k:32s} {v:.6g}" if isinstance(v, float) else f"  {k:32s} {v}")
+            sys.stdout.flush()
+    if args.json:
+        print(json.dumps(results))
+    return 0
