@@ -1,0 +1,107 @@
+"""The ROS 2 toolchain works here: cpt_interfaces, serialisation, Fast DDS between processes, --ros-args."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from rclpy import create_node
+from rclpy.serialization import deserialize_message, serialize_message
+
+sys.path.insert(0, str(Path(__file__).parent))
+from ros_publisher_child import sample_messages  # noqa: E402
+
+from cpt_bringup import procs  # noqa: E402
+from cpt_bringup.cli.main import main as cpt_main  # noqa: E402
+
+
+@pytest.mark.parametrize("msg", sample_messages(), ids=lambda m: type(m).__name__)
+def test_every_cpt_message_round_trips_through_rclpy_serialization(msg):
+    data = serialize_message(msg)
+    back = deserialize_message(data, type(msg))
+    assert back == msg
+    assert back is not msg
+
+
+def _spin_until(node, context, cond, timeout):
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    t0 = time.monotonic()
+    while not cond() and time.monotonic() - t0 < timeout:
+        executor.spin_once(timeout_sec=0.05)
+    executor.remove_node(node)
+    return cond()
+
+
+def test_each_message_type_crosses_processes_through_fast_dds(ros_context, spawn):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    child = spawn([sys.executable, str(Path(__file__).parent / "ros_publisher_child.py")])
+    node = create_node("cpt_test_subscriber", context=ros_context)
+    expected = {type(m).__name__: m for m in sample_messages()}
+    got: dict[str, object] = {}
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    for name, msg in expected.items():
+        node.create_subscription(type(msg), f"/cpt_test/{name}", lambda m, n=name: got.setdefault(n, m), qos)
+    ok = _spin_until(node, ros_context, lambda: len(got) == len(expected) or child.poll() is not None, 30.0)
+    node.destroy_node()
+    assert child.poll() is None, child.stderr.read() if child.stderr else ""
+    assert ok and set(got) == set(expected)
+    for name, msg in expected.items():
+        assert got[name] == msg, name
+
+
+def test_console_script_node_accepts_ros_args_remaps_and_params(ros_context, spawn):
+    """cpt_relay_node under `--ros-args -r ... -p ...` behaves exactly as `ros2 run` would make it."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from cpt_interfaces.msg import Lcdp
+
+    spawn([procs.executable("cpt_relay_node"), "--ros-args", "-r", "__node:=renamed_relay",
+           "-r", "in:=/remapped/a", "-r", "out:=/remapped/b",
+           "-p", "message_type:=cpt_interfaces/msg/Lcdp", "-p", "depth:=1"])
+    node = create_node("cpt_test_probe", context=ros_context)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(Lcdp, "/remapped/a", qos)
+    got = []
+    node.create_subscription(Lcdp, "/remapped/b", got.append, qos)
+    assert _spin_until(node, ros_context, lambda: "renamed_relay" in node.get_node_names()
+                       and pub.get_subscription_count() > 0 and node.count_publishers("/remapped/b") > 0, 30.0)
+    msg = Lcdp()
+    msg.point.x = 7.5
+    pub.publish(msg)
+    _spin_until(node, ros_context, lambda: bool(got), 10.0)
+    topics = dict(node.get_topic_names_and_types())
+    node.destroy_node()
+    assert got and got[0].point.x == 7.5
+    # the -p message_type took effect: the relay's output topic carries Lcdp
+    assert topics["/remapped/b"] == ["cpt_interfaces/msg/Lcdp"]
+
+
+def test_relay_rejects_unknown_message_type_with_one_line(spawn):
+    p = spawn([procs.executable("cpt_relay_node"), "--ros-args", "-p", "message_type:=nope_msgs/msg/X"])
+    _, err = p.communicate(timeout=30)
+    assert p.returncode != 0
+    assert "nope_msgs" in err and "Traceback" not in err
+
+
+def test_cpt_version_and_help(capsys):
+    with pytest.raises(SystemExit) as e:
+        cpt_main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.startswith("cpt ")
+    assert cpt_main([]) == 0
+    assert "doctor" in capsys.readouterr().out
+
+
+def test_cpt_doctor_reports_a_real_exchange(ros_domain, capsys):
+    assert cpt_main(["doctor", "--json"]) == 0
+    import json
+
+    report = json.loads(capsys.readouterr().out)
+    assert report["ok"] is True
+    assert report["exchange"]["received"] == report["exchange"]["sent"] == 5
