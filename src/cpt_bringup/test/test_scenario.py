@@ -1,0 +1,77 @@
+"""Scenario loading: paper defaults, overlays, --set overrides and one-line validation errors."""
+
+import pytest
+
+from cpt_bringup.core.scenario import ScenarioError, builtin_names, load_scenario, parse_set
+
+
+def test_paper_scenario_carries_the_papers_values():
+    s = load_scenario()
+    assert s["name"] == "paper"
+    assert s["area"] == {"x": [0.0, 100.0], "y": [-50.0, 50.0]}
+    assert s["source"] == [20.0, 0.0] and s["home"] == [80.0, -30.0]
+    assert s["flow"]["mean"] == [2.0, 0.0] and s["t_max"] == 1000.0
+    assert s["declare"] == {"method": "siz_t", "eps_t": 6.0, "n_dec": 6}
+    assert s["plume"]["release_rate"] == 10.0
+
+
+def test_set_overrides_one_key_and_coerces_numbers():
+    s = load_scenario("paper", ["declare.eps_t=4", "flow.mean=[0, 2]", "declare.method=refined"])
+    assert s["declare"]["eps_t"] == 4.0 and isinstance(s["declare"]["eps_t"], float)
+    assert s["flow"]["mean"] == [0.0, 2.0]
+    assert s["declare"]["method"] == "refined"
+    assert s["declare"]["n_dec"] == 6  # untouched keys keep the paper's value
+
+
+def test_file_is_merged_over_paper(tmp_path):
+    f = tmp_path / "north.yaml"
+    f.write_text("flow: {mean: [0.0, 1.0]}\nsource: [0.0, -30.0]\n")
+    s = load_scenario(str(f))
+    assert s["name"] == "north"
+    assert s["flow"]["mean"] == [0.0, 1.0] and s["flow"]["K"] == 10.0
+    assert s["source"] == [0.0, -30.0]
+
+
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        ("declare.eps_tt=3", "did you mean 'declare.eps_t'"),
+        ("vehicle.speedmode=ground", "did you mean 'vehicle.speed_mode'"),
+        ("declare.method=foo", "not one of siz_t, joe2005, refined"),
+        ("flow.mean=[1]", "expected a list of 2 numbers"),
+        ("t_max=-1", "out of range"),
+        ("declare.n_dec=2.5", "expected an integer"),
+        ("declare.eps_t=.nan", "finite"),
+        ("source=[200, 0]", "outside the area"),
+        ("declare=3", "expected a mapping"),
+        ("eps_t", "expected key=value"),
+    ],
+)
+def test_invalid_values_give_one_clear_line(override, fragment):
+    with pytest.raises(ScenarioError) as e:
+        load_scenario("paper", [override])
+    msg = str(e.value)
+    assert fragment in msg and "\n" not in msg
+
+
+def test_missing_and_broken_files_are_clear(tmp_path):
+    with pytest.raises(ScenarioError, match="neither a built-in"):
+        load_scenario(str(tmp_path / "nope.yaml"))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("flow: {mean: [1, 2\n")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(str(bad))
+    lst = tmp_path / "list.yaml"
+    lst.write_text("- 1\n- 2\n")
+    with pytest.raises(ScenarioError, match="mapping"):
+        load_scenario(str(lst))
+
+
+def test_parse_set_reads_yaml_values():
+    assert parse_set("a.b=3") == ("a.b", 3)
+    assert parse_set("a=[1, 2]") == ("a", [1, 2])
+    assert parse_set("m=siz_t") == ("m", "siz_t")
+
+
+def test_paper_is_a_builtin():
+    assert "paper" in builtin_names()
