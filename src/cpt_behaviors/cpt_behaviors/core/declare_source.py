@@ -1,0 +1,91 @@
+"""Declare-Source layer behavior: after a declaration, return home (Sec. IV; Fig. 3b).
+
+Inactive until told of a declaration (``on_declared``, from /cpt/declared_source); then it subsumes
+the plume-tracing layers and drives home, optionally visiting the declared point first (e.g. to let
+Source-Verification take an image there, Sec. V). The paper returns home directly, hence the
+default ``visit_declared=False``. At home it stays active with speed 0, so no lower layer takes the
+vehicle away again, and reports ``mission_complete``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .geometry import heading_to
+from .types import Command, Sensing
+
+__all__ = ["DeclareSource", "DeclareSourceParams"]
+
+NAME = "declare_source"
+
+
+@dataclass(frozen=True)
+class DeclareSourceParams:
+    """Parameters of the Declare-Source layer.
+
+    Attributes
+    ----------
+    home_x, home_y : m, the home location (paper: (80, −30)).
+    visit_declared : go to the declared point before home. Default False, as in the paper.
+    home_radius : m, mission complete within this distance of home. Default 2.0 (scenario
+        mission.home_radius).
+    declared_radius : m, the declared point counts as visited within this distance. Default 2.0.
+    speed : m/s. Default 3.0: a transit with no sensing requirement, faster than tracing (2.0) and
+        below the vehicle's 4 m/s limit.
+    """
+
+    home_x: float = 80.0
+    home_y: float = -30.0
+    visit_declared: bool = False
+    home_radius: float = 2.0
+    declared_radius: float = 2.0
+    speed: float = 3.0
+
+
+class DeclareSource:
+    """Declare-Source behavior.
+
+    Attributes
+    ----------
+    phase : "idle" (no declaration yet), "to_declared", "to_home", "complete".
+    declared : the declared point (x, y), m, or None.
+    mission_complete : True once home has been reached after a declaration.
+    """
+
+    def __init__(self, params: DeclareSourceParams | None = None) -> None:
+        self.params = params or DeclareSourceParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self.declared: tuple[float, float] | None = None
+        self.phase = "idle"
+        self.mission_complete = False
+
+    def on_declared(self, x: float, y: float) -> None:
+        """A source has been declared at (x, y), m. Later calls (re-publications) are ignored."""
+        if self.declared is not None:
+            return
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"declared source must be finite, got ({x}, {y})")
+        self.declared = (float(x), float(y))
+        self.phase = "to_declared" if self.params.visit_declared else "to_home"
+
+    def step(self, s: Sensing) -> Command:
+        """One control tick: inactive before a declaration; then heading/speed to the next goal."""
+        p = self.params
+        if self.declared is None:
+            return Command(NAME, False)
+        if self.phase == "to_declared":
+            dx, dy = self.declared
+            if math.hypot(dx - s.x, dy - s.y) <= p.declared_radius:
+                self.phase = "to_home"
+            else:
+                return Command(NAME, True, heading_to(s.x, s.y, dx, dy), p.speed)
+        if self.phase == "to_home":
+            if math.hypot(p.home_x - s.x, p.home_y - s.y) <= p.home_radius:
+                self.phase = "complete"
+                self.mission_complete = True
+            else:
+                return Command(NAME, True, heading_to(s.x, s.y, p.home_x, p.home_y), p.speed)
+        return Command(NAME, True, s.yaw, 0.0)  # complete: hold at home
