@@ -12,7 +12,12 @@ def _all(active: set[str], heading_of=lambda i: float(i)):
 
 def test_default_priorities_are_find_maintain_reacquire_map_declare_avoid():
     assert DEFAULT_PRIORITY == (
-        "find_plume", "maintain_plume", "reacquire_plume", "plume_map", "declare_source", "avoid_obstacle",
+        "find_plume",
+        "maintain_plume",
+        "reacquire_plume",
+        "plume_map",
+        "declare_source",
+        "avoid_obstacle",
     )
 
 

@@ -12,7 +12,11 @@ def _run(ds, vehicle_cls, start=(20.0, 0.0), t_end=100.0, dt=0.1):
         cmd = ds.step(veh.sense(k * dt, (2.0, 0.0)))
         assert cmd.active
         veh.apply(cmd, dt)
-        if ds.declared and math.hypot(veh.x - ds.declared[0], veh.y - ds.declared[1]) < 2.5 and visited_declared is None:
+        if (
+            ds.declared
+            and math.hypot(veh.x - ds.declared[0], veh.y - ds.declared[1]) < 2.5
+            and visited_declared is None
+        ):
             visited_declared = k * dt
         if ds.mission_complete:
             return veh, k * dt, visited_declared

@@ -37,7 +37,9 @@ def test_find_plume_stays_inside_area_and_visits_all_cross_flow_positions(vehicl
     a = math.radians(angle)
     cross = (-math.sin(a), math.cos(a))
     m = p.margin
-    corners = np.array([[p.x_min + m, p.y_min + m], [p.x_min + m, p.y_max - m], [p.x_max - m, p.y_min + m], [p.x_max - m, p.y_max - m]])
+    corners = np.array(
+        [[p.x_min + m, p.y_min + m], [p.x_min + m, p.y_max - m], [p.x_max - m, p.y_min + m], [p.x_max - m, p.y_max - m]]
+    )
     c_corner = corners @ cross  # the swept area is the area shrunk by the reversal margin
     c_path = path @ cross
     edges = np.arange(c_corner.min() + 5.0, c_corner.max() - 5.0, 2.0)

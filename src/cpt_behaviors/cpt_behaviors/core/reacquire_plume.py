@@ -124,7 +124,9 @@ class ReacquirePlume:
         if s.t - self._t_start > p.max_duration:
             return self._end()
         # Follow the waypoints; build the next petal when the current list is used up.
-        while self._waypoints and math.hypot(self._waypoints[0][0] - s.x, self._waypoints[0][1] - s.y) <= p.accept_radius:
+        while (
+            self._waypoints and math.hypot(self._waypoints[0][0] - s.x, self._waypoints[0][1] - s.y) <= p.accept_radius
+        ):
             self._waypoints.pop(0)
             if not self._waypoints and not self._next_petal():
                 return self._end()

@@ -1,0 +1,29 @@
+"""Declarator registry: method name → class (scenario key ``declare.method``)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from .joe2005 import Joe2005
+from .refined import Refined
+from .siz_t import SizT
+from .types import Declarator, DeclareParams
+
+__all__ = ["METHODS", "make_declarator"]
+
+METHODS: dict[str, type[Declarator]] = {"siz_t": SizT, "joe2005": Joe2005, "refined": Refined}
+
+
+def make_declarator(method: str | None = None, params: DeclareParams | None = None) -> Declarator:
+    """Build the declarator ``method`` ("siz_t" | "joe2005" | "refined") with ``params``.
+
+    ``method`` defaults to ``params.method``; the declarator's params carry the method actually used.
+    Raises ValueError naming the valid methods for an unknown one.
+    """
+    params = params or DeclareParams()
+    method = params.method if method is None else method
+    try:
+        cls = METHODS[method]
+    except KeyError:
+        raise ValueError(f"unknown declare method {method!r}; valid: {', '.join(sorted(METHODS))}") from None
+    return cls(replace(params, method=method))
