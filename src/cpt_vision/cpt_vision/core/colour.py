@@ -1,0 +1,84 @@
+"""Colour handling before segmentation: underwater colour correction and colour-space conversion.
+
+Correction (optional, on by default): water removes red first and adds a blue-green veil, so a pattern
+colour given as it looks in air no longer matches. Under the model I_c = J_c·T_c + B_c (Jaffe 1990)
+at roughly one range, the seabed's own statistics give each channel's gain T_c and offset B_c: its
+median is taken as the background (sand) colour and its low percentile as a dark fraction ``k`` of it.
+Inverting the model per channel (in linear light) maps the background back to ``background_rgb``, so
+pattern colours can be written as seen in air. The map is one 256-entry table per channel (cv2.LUT).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+__all__ = ["SPACES", "correction_lut", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
+
+SPACES = ("rgb", "hsv", "lab")
+
+_I = np.arange(256, dtype=np.float64) / 255.0
+_LIN = np.where(_I <= 0.04045, _I / 12.92, ((_I + 0.055) / 1.055) ** 2.4)  # sRGB code → linear
+
+
+def _encode(lin: np.ndarray) -> np.ndarray:
+    x = np.clip(lin, 0.0, 1.0)
+    s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
+    return np.clip(np.round(s * 255.0), 0, 255).astype(np.uint8)
+
+
+def correction_lut(image: np.ndarray, background_rgb, dark_fraction: float = 0.55, low_pct: float = 2.0,
+                   stride: int = 4, contrast: float | None = None) -> np.ndarray:
+    """Per-channel 256-entry table (1×256×3 uint8) that undoes attenuation and veil, estimated from ``image``.
+
+    contrast: None → the restored colour; a gain g → 128 + g·(restored − background) in sRGB codes,
+    i.e. the colour difference from the seabed around mid-grey (see ``contrast_pattern``).
+    Statistics come from every ``stride``-th pixel (a 16× subsample is plenty for a median).
+    """
+    sub = image[::stride, ::stride].reshape(-1, 3)
+    n = sub.shape[0]
+    lut = np.empty((1, 256, 3), np.uint8)
+    bg = _LIN[np.asarray(background_rgb, dtype=np.int64)]
+    for c in range(3):
+        cdf = np.cumsum(np.bincount(sub[:, c], minlength=256))
+        med = int(np.searchsorted(cdf, 0.5 * n))
+        lo = int(np.searchsorted(cdf, low_pct / 100.0 * n))
+        span = max(_LIN[med] - _LIN[lo], 1.0 / 255.0) / (1.0 - dark_fraction)  # background signal J·T
+        veil = _LIN[med] - span
+        restored = _encode(bg[c] * (_LIN - veil) / span)
+        if contrast is not None:
+            d = 128.0 + contrast * (restored.astype(np.float64) - float(background_rgb[c]))
+            restored = np.clip(np.round(d), 0, 255).astype(np.uint8)
+        lut[0, :, c] = restored
+    return lut
+
+
+def contrast_pattern(pattern_rgb, background_rgb, contrast: float) -> tuple[int, int, int]:
+    """The pattern as it appears in the contrast image: 128 + g·(pattern − background), clipped to 8 bits."""
+    p = 128.0 + contrast * (np.asarray(pattern_rgb, float) - np.asarray(background_rgb, float))
+    return tuple(int(v) for v in np.clip(np.round(p), 0, 255))
+
+
+def correct(image: np.ndarray, background_rgb, dark_fraction: float = 0.55, contrast: float | None = None) -> np.ndarray:
+    """Colour-corrected copy of an RGB uint8 image (see module docstring and ``correction_lut``)."""
+    return cv2.LUT(image, correction_lut(image, background_rgb, dark_fraction, contrast=contrast))
+
+
+def to_space(image: np.ndarray, space: str) -> np.ndarray:
+    """RGB uint8 → the matching space, 3 channels uint8: rgb (as is), hsv (OpenCV *_FULL: H 0–255 for 0–360°), lab."""
+    if space == "rgb":
+        return image
+    if space == "hsv":
+        return cv2.cvtColor(image, cv2.COLOR_RGB2HSV_FULL)
+    if space == "lab":
+        return cv2.cvtColor(image, cv2.COLOR_RGB2Lab)
+    raise ValueError(f"unknown colour space {space!r} (one of {', '.join(SPACES)})")
+
+
+@functools.lru_cache(maxsize=64)
+def pattern_in_space(pattern_rgb: tuple[int, int, int], space: str) -> tuple[int, int, int]:
+    """The pattern colour's three channel values in ``space`` (via the same OpenCV conversion as the image)."""
+    px = np.ascontiguousarray(np.array(pattern_rgb, np.uint8).reshape(1, 1, 3))
+    return tuple(int(v) for v in to_space(px, space)[0, 0])

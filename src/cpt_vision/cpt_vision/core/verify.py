@@ -1,0 +1,159 @@
+"""Source-Verification verdict on one image (Li et al. Sec. V, Fig. 7).
+
+Segment the source colour fuzzily, clean the mask (morphological open then close), grow it by
+hysteresis on the matched degree (pixels with y ≥ ``low_threshold`` joined to a component that holds
+a pixel with y ≥ the segmentation threshold: the graded degree recovers the faint rim of the source
+a crisp threshold cuts off), label connected components, and judge the largest one:
+
+    verified ⟺ area ≥ min_area_px  ∧  mean matched degree of the blob ≥ min_degree
+               [∧ a plume blob touches the source blob, if ``require_plume``]
+
+``require_plume`` uses Fig. 7b's cue: the plume colour is segmented too, and since the advected plume
+ends at its source, a dye component must come within ``plume_gap_px`` of the source blob.
+confidence = mean degree × min(1, area / (2·min_area_px)) ∈ [0, 1] (0 without a blob).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from cpt_vision.core.fuzzy import FuzzyParams, prepare, segment
+from cpt_vision.core.image import check_rgb
+
+__all__ = ["VerifyParams", "Verdict", "verify", "blob_verdict", "clean_mask", "DEFAULT_PLUME"]
+
+DEFAULT_PLUME = FuzzyParams(pattern_rgb=(150, 230, 40))
+
+
+@dataclass(frozen=True)
+class VerifyParams:
+    """Parameters of the verdict. Areas in pixels, kernel sizes in pixels (odd; 0 = skip)."""
+
+    source: FuzzyParams = FuzzyParams()
+    plume: FuzzyParams = DEFAULT_PLUME
+    require_plume: bool = False
+    low_threshold: float = 0.3  # hysteresis floor on y; ≥ source.threshold disables growing
+    open_px: int = 3
+    close_px: int = 5
+    min_area_px: int = 150
+    min_degree: float = 0.55
+    speckle_px: int = 30  # components smaller than this are dropped from the output mask
+    plume_gap_px: int = 15
+    min_plume_area_px: int = 300
+
+
+@dataclass
+class Verdict:
+    """Verdict on one frame.
+
+    confidence ∈ [0, 1]; matched_fraction: share of pixels with y ≥ threshold before cleaning;
+    blob_area_px, blob_centroid (u, v; pixels, NaN without a blob) of the largest component;
+    mask: H×W uint8 0/255 of the kept source components; plume_mask likewise (None if not segmented);
+    plume_touches: a plume component reaches the source blob (None if not checked).
+    """
+
+    verified: bool
+    confidence: float
+    matched_fraction: float
+    blob_area_px: int
+    blob_centroid: tuple[float, float]
+    mean_degree: float
+    mask: np.ndarray = field(repr=False)
+    plume_mask: np.ndarray | None = field(default=None, repr=False)
+    plume_touches: bool | None = None
+
+    def as_dict(self) -> dict:
+        """JSON-ready fields (no masks)."""
+        u, v = self.blob_centroid
+        return {
+            "verified": bool(self.verified),
+            "confidence": round(float(self.confidence), 4),
+            "matched_fraction": round(float(self.matched_fraction), 6),
+            "blob_area_px": int(self.blob_area_px),
+            "blob_u": None if math.isnan(u) else round(u, 2),
+            "blob_v": None if math.isnan(v) else round(v, 2),
+            "mean_degree": round(float(self.mean_degree), 4),
+            "plume_touches": self.plume_touches,
+        }
+
+
+def _kernel(size: int):
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+
+
+def clean_mask(mask: np.ndarray, open_px: int, close_px: int) -> np.ndarray:
+    """Morphological open (removes speckle) then close (fills pin holes) of a uint8 0/255 mask."""
+    if open_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _kernel(open_px))
+    if close_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _kernel(close_px))
+    return mask
+
+
+def blob_verdict(strong: np.ndarray, weak: np.ndarray | None, degree_at: Callable[[np.ndarray], np.ndarray],
+                 params: VerifyParams) -> Verdict:
+    """Verdict from a strong mask (uint8 0/255), an optional weaker mask for hysteresis, and y at chosen pixels.
+
+    Shared by the fuzzy verifier and the crisp baseline (whose degree is 1 on its mask).
+    """
+    n_px = strong.shape[0] * strong.shape[1]
+    matched_fraction = cv2.countNonZero(strong) / n_px
+    grow = weak if weak is not None else strong
+    grow = clean_mask(grow, params.open_px, params.close_px)
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(grow, connectivity=8)
+    areas = stats[:, cv2.CC_STAT_AREA].copy()
+    areas[0] = 0
+    if weak is not None and n > 1:
+        seeded = np.bincount(labels[strong > 0], minlength=n) > 0
+        areas[~seeded] = 0
+    keep = areas >= params.speckle_px
+    keep[0] = False
+    out = np.zeros(strong.shape, np.uint8)
+    if not keep.any():
+        return Verdict(False, 0.0, matched_fraction, 0, (math.nan, math.nan), 0.0, out)
+    lut = np.where(keep, 255, 0).astype(np.uint8)
+    out = lut[labels]
+    k = int(np.argmax(areas))
+    x0, y0, w, h = (int(stats[k, i]) for i in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
+    blob = np.zeros(strong.shape, bool)
+    blob[y0:y0 + h, x0:x0 + w] = labels[y0:y0 + h, x0:x0 + w] == k
+    mean_degree = float(np.mean(degree_at(blob)))
+    area = int(areas[k])
+    verified = area >= params.min_area_px and mean_degree >= params.min_degree
+    confidence = mean_degree * min(1.0, area / (2.0 * params.min_area_px))
+    return Verdict(verified, float(np.clip(confidence, 0.0, 1.0)), matched_fraction, area,
+                   (float(cents[k, 0]), float(cents[k, 1])), mean_degree, out)
+
+
+def _plume_touches(plume_mask: np.ndarray, source_mask: np.ndarray, params: VerifyParams) -> bool:
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(plume_mask, connectivity=8)
+    if n <= 1:
+        return False
+    near = cv2.dilate(source_mask, _kernel(2 * params.plume_gap_px + 1))
+    hits = np.bincount(labels[near > 0], minlength=n)
+    hits[0] = 0
+    return bool(np.any((hits > 0) & (stats[:, cv2.CC_STAT_AREA] >= params.min_plume_area_px)))
+
+
+def verify(image_rgb: np.ndarray, params: VerifyParams = VerifyParams()) -> Verdict:
+    """Verdict on whether the source object is in an RGB uint8 frame (raises ImageError on bad input)."""
+    check_rgb(image_rgb)
+    prepared = prepare(image_rgb, params.source)
+    seg = segment(image_rgb, params.source, prepared=prepared)
+    weak = seg.mask_at(params.low_threshold) if params.low_threshold < params.source.threshold else None
+    verdict = blob_verdict(seg.mask, weak, seg.degree, params)
+    if params.require_plume:
+        same = (params.plume.space, params.plume.correct, params.plume.background_rgb, params.plume.dark_fraction) == (
+            params.source.space, params.source.correct, params.source.background_rgb, params.source.dark_fraction)
+        pseg = segment(image_rgb, params.plume, prepared=prepared if same else None)
+        plume_mask = clean_mask(pseg.mask, params.open_px, params.close_px)
+        touches = verdict.blob_area_px > 0 and _plume_touches(plume_mask, verdict.mask, params)
+        verdict.plume_mask = plume_mask
+        verdict.plume_touches = touches
+        verdict.verified = verdict.verified and touches
+    return verdict
