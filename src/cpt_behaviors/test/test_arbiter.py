@@ -98,3 +98,9 @@ def test_unknown_inputs_and_duplicate_priorities_are_errors():
 def test_stop_heading_is_finite_before_any_command():
     res = Arbiter().arbitrate(0.0)
     assert res.active_behavior == STOP and math.isfinite(res.command.heading)
+
+
+def test_non_finite_command_counts_as_inactive():
+    arb = Arbiter()
+    res = arb.step(0.0, [Command("find_plume", True, 0.5, 2.0), Command("maintain_plume", True, math.nan, 2.0)])
+    assert res.active_behavior == "find_plume"

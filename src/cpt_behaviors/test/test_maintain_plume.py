@@ -86,7 +86,6 @@ def test_intermittent_hits_within_lambda_do_not_create_lcdps(flow):
         t = k * 0.1
         mp.step(_s(t, HIT if k % 15 == 0 else MISS, flow(210.0)))
         n += mp.pop_lcdp() is not None
-        assert mp.step is not None
     assert n == 0
     for k in range(300, 340):
         mp.step(_s(k * 0.1, MISS, flow(210.0)))
@@ -118,7 +117,8 @@ def test_reset_forgets_contact(flow):
     mp.step(_s(0.0, HIT, flow(0.0)))
     mp.reset()
     assert not mp.step(_s(0.1, MISS, flow(0.0))).active
-    assert mp.step(_s(5.0, MISS, flow(0.0))) is not None and mp.pop_lcdp() is None
+    mp.step(_s(5.0, MISS, flow(0.0)))
+    assert mp.pop_lcdp() is None
 
 
 def test_maintain_and_reacquire_hand_over_on_the_same_tick(flow):

@@ -162,6 +162,8 @@ class Arbiter:
             cmd, stamp = entry
             if not cmd.active or now - stamp > inp.timeout:
                 continue
+            if not (math.isfinite(cmd.heading) and math.isfinite(cmd.speed)):
+                continue  # a malformed bid must never reach guidance: treat it as inactive
             self._last_heading = cmd.heading
             self.active_behavior = inp.name
             return ArbiterResult(cmd, inp.name)
