@@ -1,0 +1,57 @@
+"""Simulated sensors: fluorometer, current meter, navigation (sampled in
+:func:`cpt_sim.core.kernels.sample_sensors`).
+
+Each sensor samples every ``round(1 / (rate · dt))`` steps of mission time (t = 0 included) and
+holds its value until the next sample; the reading carries the sample's stamp.
+
+- fluorometer: C at the vehicle + N(0, std²), clipped ≥ 0. No threshold: the binary detector of
+  the paper (Sec. III-A) belongs to the consumers.
+- current meter: water velocity (u, v) at the vehicle, map frame, + white N(0, std²) per axis.
+- navigation: x, y, yaw and ground velocity (vx, vy), each + optional N(0, std²).
+
+Noise comes from a stream separate from the plume's, and every sample consumes the same
+number of normals whatever the stds, so changing a sensor's noise never changes the plume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cpt_sim.core import kernels as kn
+from cpt_sim.core.params import SensorParams
+
+
+@dataclass(frozen=True)
+class Readings:
+    """Latest sensor samples at mission time ``t`` (s). Units: m, rad (ENU yaw), m/s; stamps in s."""
+
+    t: float
+    x: float
+    y: float
+    yaw: float
+    vx: float
+    vy: float
+    nav_stamp: float
+    concentration: float
+    conc_stamp: float
+    flow_u: float
+    flow_v: float
+    flow_stamp: float
+
+
+def fill_params(s: SensorParams, dt: float, P: np.ndarray, IP: np.ndarray) -> None:
+    P[kn.P_CONC_STD] = s.fluorometer_noise_std
+    P[kn.P_CUR_STD] = s.current_noise_std
+    P[kn.P_NAV_STD] = s.nav_noise_std
+    P[kn.P_YAW_STD] = s.nav_yaw_noise_std
+    P[kn.P_VEL_STD] = s.nav_velocity_noise_std
+    IP[kn.IP_CONC_EVERY] = max(1, int(round(1.0 / (s.fluorometer_rate * dt))))
+    IP[kn.IP_CUR_EVERY] = max(1, int(round(1.0 / (s.current_rate * dt))))
+    IP[kn.IP_NAV_EVERY] = max(1, int(round(1.0 / (s.nav_rate * dt))))
+
+
+def readings_from(FS: np.ndarray, t: float) -> Readings:
+    r = FS[kn.F_RD: kn.F_RD + 11].tolist()
+    return Readings(t, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10])
