@@ -11,7 +11,7 @@ def test_paper_scenario_carries_the_papers_values():
     assert s["area"] == {"x": [0.0, 100.0], "y": [-50.0, 50.0]}
     assert s["source"] == [20.0, 0.0] and s["home"] == [80.0, -30.0]
     assert s["flow"]["mean"] == [2.0, 0.0] and s["t_max"] == 1000.0
-    assert s["declare"] == {"method": "siz_t", "eps_t": 6.0, "n_dec": 6}
+    assert {k: s["declare"][k] for k in ("method", "eps_t", "n_dec")} == {"method": "siz_t", "eps_t": 6.0, "n_dec": 6}
     assert s["plume"]["release_rate"] == 10.0
 
 
@@ -75,3 +75,22 @@ def test_parse_set_reads_yaml_values():
 
 def test_paper_is_a_builtin():
     assert "paper" in builtin_names()
+
+
+def test_paper_yaml_has_no_numbers_hidden_in_strings():
+    """YAML 1.1 reads 8.3e8 as a string; every string value of the schema must be a real word."""
+    from cpt_bringup.core.scenario import _paths, get
+
+    s = load_scenario()
+    for path in _paths(s):
+        v = get(s, path)
+        if isinstance(v, str):
+            with pytest.raises(ValueError):
+                float(v)
+
+
+def test_optional_numbers_accept_null_or_number():
+    assert load_scenario("paper", ["declare.refined_eps=4"])["declare"]["refined_eps"] == 4.0
+    assert load_scenario("paper", ["declare.refined_eps=null"])["declare"]["refined_eps"] is None
+    with pytest.raises(ScenarioError, match="null or a finite number"):
+        load_scenario("paper", ["declare.refined_eps=abc"])

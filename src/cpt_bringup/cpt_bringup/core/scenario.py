@@ -110,6 +110,13 @@ def _check_value(path: str, value: Any, default: Any) -> Any:
     """Coerce/validate one value against the paper default's type and RANGES; return the value."""
     if path.split(".")[0] in FREE_FORM:
         return value
+    if default is None:
+        # optional numbers: null (= derive it) or a finite number
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise ScenarioError(f"{path}: expected null or a finite number, got {value!r}")
+        return float(value)
     if isinstance(default, dict):
         if not isinstance(value, dict):
             raise ScenarioError(f"{path}: expected a mapping with keys {sorted(default)}, got {value!r}")
@@ -182,6 +189,12 @@ def parse_set(item: str) -> tuple[str, Any]:
         value = yaml.safe_load(text) if text.strip() else ""
     except yaml.YAMLError:
         value = text
+    if isinstance(value, str):
+        # YAML 1.1 reads "1e6" as a string; users mean the number
+        try:
+            value = float(value)
+        except ValueError:
+            pass
     return key, value
 
 

@@ -18,10 +18,10 @@ flow:
 
 plume:
   release_rate: 10.0    # paper: filament release rate, 1/s (Poisson)
-  sigma: 2.0            # ref: pompy centre-line relative dispersion, m/sqrt(s), scaled with sqrt(dt)
+  sigma: 0.2            # ref: pompy's centre_rel_diff_scale 2 is applied as velocity noise x dt; at the paper's dt = 0.01 s that is the SDE sigma = 2 * sqrt(0.01) = 0.2 m/sqrt(s) (as for the corner noise gain)
   r0_sq: 0.001          # ref: pompy initial filament radius^2, m^2
   gamma: 0.001          # ref: pompy growth R^2 = R0^2 + gamma t, m^2/s ("Model 2")
-  q: 8.3e8              # ref: Farrell 2002 filament content Q (molecules)
+  q: 8.3e+8             # ref: Farrell 2002 filament content Q (molecules)
   spin_up_s: 120.0      # chosen: plume warm-up before t=0; 2.4x the 50 s the mean flow needs to cross the area, so it is full
 
 vehicle:
@@ -34,10 +34,50 @@ sensors:
   current: {rate: 10.0, noise_std: 0.1}      # paper: additive white Gaussian noise on the measured flow; std chosen 0.1 m/s (5 % of the mean)
   nav: {rate: 10.0, noise_std: 0.0}          # chosen: ideal navigation (the paper assumes known positions)
 
+behaviors:                # angles in rad (REP-103), speeds m/s over ground, times s
+  threshold: 1.0          # chosen: binary detector, concentration > threshold (Sec. III-A); 1.0 is far below a filament's core (~1e9) so the plume's extent barely depends on it
+  lambda_s: 2.0           # chosen: lambda, Track-Out time before contact counts as lost and an LCDP is made; middle of the 1-3 s paper-family range
+  find_plume:
+    speed: 2.5            # chosen: searching is area-limited, faster than tracing, below the 4 m/s limit
+    sweep_angle: 0.2618   # chosen: 15 deg tilt of each cross-flow leg towards the progression direction: ~4 legs sweep the area
+    margin: 6.0           # chosen: legs reverse 6 m inside the area edge (two turn radii plus a tick), so the vehicle stays inside
+    flow_tau: 2.0         # chosen: low-pass of the measured flow, ~6x noise reduction, lag << the ~31 s meander period
+  maintain_plume:
+    beta: 0.5236          # chosen: beta = 30 deg Track-In offset from up-flow, middle of the 20-45 deg paper-family range
+    beta_out: 0.7854      # chosen: 45 deg Track-Out offset after the counter-turn, a steeper cut back across the plume
+    counter_turn_delay: 0.3  # chosen: 3 ticks without detection before counter-turning, so gaps between filaments are not exits
+    speed: 2.0            # chosen: tracing speed, REMUS-class, equal to the mean flow
+    flow_tau: 2.0         # chosen: as find_plume
+  reacquire_plume:
+    leaf_radius: 5.0      # chosen: cloverleaf petal radius; 10 m reach covers the plume's lateral meander over one petal
+    leaf_angles: [1.0472, -1.0472, 3.1416]  # chosen: petal axes +60, -60, 180 deg from up-flow (first petal away from the searched side)
+    n_segments: 8         # chosen: waypoints per petal (45 deg of arc)
+    accept_radius: 1.0    # chosen: waypoint reached within 1 m (0.5 s at 2 m/s)
+    max_duration: 60.0    # chosen: casting bounded to 60 s (~100 m of cloverleaf path plus turns), then Find-Plume
+    speed: 2.0            # chosen: as tracing
+    flow_tau: 2.0         # chosen: as find_plume
+  declare_source:
+    declared_radius: 2.0  # chosen: the declared point counts as visited within 2 m (mission.visit_declared)
+    speed: 3.0            # chosen: transit home without sensing needs, faster than tracing
+
 declare:
   method: siz_t         # paper: SIZ_T (Eqs. 1-3); joe2005 = Farrell 2005 rule; refined = cpt's improvement
   eps_t: 6.0            # paper: epsilon_T, m
   n_dec: 6              # paper: N_dec
+  flow_heading: null    # chosen: direction the flow goes to (rad), only if no LCDP carries a measured flow; null = mean of the LCDPs' flows
+  joe_count: 3          # ref: Farrell, Pang, Li 2005 - the three most up-flow last detection points
+  joe_spread: 4.0       # ref: ... must differ along the flow by less than 4 m
+  refined_eps: null     # chosen: refined zone diagonal in the flow frame; null = eps_t
+  refined_inlier_radius: 4.0  # chosen: LCDPs farther than 4 m from the window median are strays (a 6 m zone fits a 3 m circle)
+  refined_max_outliers: 1     # chosen: one stray LCDP tolerated per window
+  refined_n_stall: 3          # chosen: the newest 3 LCDPs must have stopped moving up-flow...
+  refined_progress_tol: 1.0   # chosen: ...by more than 1 m (the spread of repeated LCDPs at a fixed plume end)
+  refined_history_s: 120.0    # chosen: no LCDP of the last 120 s may lie...
+  refined_upflow_margin: 5.0  # chosen: ...more than 5 m up-flow of the zone...
+  refined_cross_band: 10.0    # chosen: ...within a 10 m cross-flow band (about a plume width near the source)
+  refined_along_quantile: 0.9 # chosen: estimate at the 0.9 quantile of the LCDPs' up-flow coordinate...
+  refined_along_offset: 1.0   # chosen: ...plus 1 m up-flow (LCDPs are last detections, down-flow of the source)
+  refined_flow_window: 0      # chosen: mean flow over all LCDPs (0 = all) for the flow frame
 
 mission:
   control_period: 0.1   # chosen: behaviors and arbiter run at 10 Hz, the sensor rate

@@ -1,0 +1,71 @@
+"""Scenario dict -> the frozen parameter dataclasses of the cores (sim, behaviors, declarators).
+
+The single place where scenario keys meet core fields, used by the in-process runner and by
+the graph launcher (which writes the same values into each node's params file).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from cpt_behaviors.core.declare_source import DeclareSourceParams
+from cpt_behaviors.core.find_plume import FindPlumeParams
+from cpt_behaviors.core.maintain_plume import MaintainPlumeParams
+from cpt_behaviors.core.reacquire_plume import ReacquirePlumeParams
+from cpt_behaviors.core.types import DetectionParams
+from cpt_declare.core.methods import DeclareParams
+from cpt_sim.core.params import AreaParams, FlowParams, PlumeParams, SensorParams, VehicleParams, WorldParams
+
+
+def _pair(v) -> tuple[float, float]:
+    return (float(v[0]), float(v[1]))
+
+
+def world_params(s: dict) -> WorldParams:
+    f, pl, v, se = s["flow"], s["plume"], s["vehicle"], s["sensors"]
+    return WorldParams(
+        area=AreaParams(x=_pair(s["area"]["x"]), y=_pair(s["area"]["y"])),
+        flow=FlowParams(mean=_pair(f["mean"]), K_x=f["K"], K_y=f["K"], grid_spacing=f["grid_spacing"], meander=f["meander"],
+                        update_period=f["update_period"]),
+        plume=PlumeParams(source=_pair(s["source"]), release_rate=pl["release_rate"], sigma=pl["sigma"],
+                          r0_sq=pl["r0_sq"], gamma=pl["gamma"], q=pl["q"]),
+        vehicle=VehicleParams(speed_mode=v["speed_mode"], max_speed=v["max_speed"], max_turn_rate=v["max_turn_rate"]),
+        sensors=SensorParams(
+            fluorometer_rate=se["fluorometer"]["rate"], fluorometer_noise_std=se["fluorometer"]["noise_std"],
+            current_rate=se["current"]["rate"], current_noise_std=se["current"]["noise_std"],
+            nav_rate=se["nav"]["rate"], nav_noise_std=se["nav"]["noise_std"],
+        ),
+        start=_pair(s["home"]),
+        spin_up_s=pl["spin_up_s"],
+    )
+
+
+def _fill(cls, values: dict, **extra):
+    names = {f.name for f in dataclasses.fields(cls)}
+    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items() if k in names}
+    kw.update(extra)
+    return cls(**kw)
+
+
+def detection_params(s: dict) -> DetectionParams:
+    b = s["behaviors"]
+    return DetectionParams(threshold=b["threshold"], lambda_s=b["lambda_s"])
+
+
+def behavior_params(s: dict) -> dict:
+    """Params of each behavior core, keyed by behavior name."""
+    b = s["behaviors"]
+    det = detection_params(s)
+    (x0, x1), (y0, y1) = s["area"]["x"], s["area"]["y"]
+    return {
+        "find_plume": _fill(FindPlumeParams, b["find_plume"], x_min=x0, x_max=x1, y_min=y0, y_max=y1),
+        "maintain_plume": _fill(MaintainPlumeParams, b["maintain_plume"], detection=det),
+        "reacquire_plume": _fill(ReacquirePlumeParams, b["reacquire_plume"], detection=det),
+        "declare_source": _fill(DeclareSourceParams, b["declare_source"], home_x=s["home"][0], home_y=s["home"][1],
+                                visit_declared=s["mission"]["visit_declared"],
+                                home_radius=s["mission"]["home_radius"]),
+    }
+
+
+def declare_params(s: dict) -> DeclareParams:
+    return _fill(DeclareParams, s["declare"])
