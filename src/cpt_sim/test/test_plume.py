@@ -125,3 +125,24 @@ def test_no_release_means_no_plume():
     w = _spun(WorldParams(plume=PlumeParams(release_rate=0.0), spin_up_s=10.0), 0)
     assert w.n_filaments == 0
     assert w.concentration_at([20.0], [0.0])[0] == 0.0
+
+
+def test_velocity_reinterpolated_at_flow_updates_matches_every_step_interpolation():
+    """Default (re-interpolate each filament's velocity when the grid changes, every 0.1 s) vs every
+    step, same flow realisation: plume centroid, spread and count agree (residual = the two runs'
+    independent Brownian parts, ~1 m)."""
+    def series(advection_period):
+        w = _spun(WorldParams(plume=PlumeParams(advection_period=advection_period)), 3)
+        out = []
+        for _ in range(300):
+            w.advance(1.0)
+            x, y, _ = w.filaments()
+            out.append((x.mean(), y.mean(), y.std(), x.size))
+        return np.array(out)
+    a, b = series(0.01), series(None)
+    rms = np.sqrt(np.mean((a - b) ** 2, axis=0))
+    assert rms[0] < 2.5 and rms[1] < 2.5                      # centroid, m (measured 1.6, 0.8)
+    assert abs(np.mean(a[:, 1] - b[:, 1])) < 0.6
+    assert np.mean(b[:, 2]) == pytest.approx(np.mean(a[:, 2]), rel=0.05)
+    assert np.mean(b[:, 3]) == pytest.approx(np.mean(a[:, 3]), rel=0.05)
+    assert np.std(a[:, 1]) > 3.0                              # the shared meander moves the plume

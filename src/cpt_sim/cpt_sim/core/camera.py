@@ -249,7 +249,7 @@ def _seabed_tile(seed: int, size: int = 1024):
     for x0, y0, r, val in zip(px, py, rng.uniform(0.6, 2.0, n), rng.uniform(-0.45, 0.35, n), strict=True):
         cv2.circle(specks, (int(x0), int(y0)), int(round(r)), float(val), -1)
     lum = np.clip(lum + specks, 0.25, 1.8)
-    tint = 1.0 + band(120.0, 0.05)
+    tint = 1.0 + band(120.0, 0.02)
     base = srgb_to_linear((190, 174, 132))
     tile = np.stack([base[0] * lum * tint, base[1] * lum, base[2] * lum / tint], axis=-1).astype(np.float32)
     tile.setflags(write=False)

@@ -113,6 +113,7 @@ class FlowField:
         P[kn.P_MEAN_U], P[kn.P_MEAN_V] = f.mean
         P[kn.P_KX], P[kn.P_KY] = f.K_x, f.K_y
         P[kn.P_DX], P[kn.P_DY] = self.dx, self.dy
+        P[kn.P_IDX], P[kn.P_IDY] = 1.0 / self.dx, 1.0 / self.dy
         P[kn.P_GX0], P[kn.P_GY0] = self.xs[0], self.ys[0]
         P[kn.P_H_FLOW] = self.h
         IP[kn.IP_FLOW_EVERY] = self.every

@@ -5,9 +5,10 @@ is keyed on the source file of each function, so a kernel calling a helper in an
 could silently run a stale cached copy after that file changed.
 
 State is passed as a few flat arrays whose slots are the module constants below (compile-time
-constants inside numba). Random numbers are never drawn here: the caller fills ``buf`` from its
-own ``numpy.random.Generator`` and the kernels consume it in order, returning early
-(``NEED_NORMALS``) when a step might run out. Two worlds therefore never share RNG state, and the
+constants inside numba). Random numbers are never drawn here: the caller fills three buffers (flow
+noise ``fbuf``, plume ``buf``, sensors ``sbuf``) from its own ``numpy.random.Generator`` streams
+and the kernels consume them in order, returning early (``NEED_NORMALS``) when a step might
+run out. Two worlds therefore never share RNG state, and the
 stream consumed does not depend on how a run is chunked into calls.
 """
 
@@ -49,7 +50,9 @@ P_CUR_STD = 26
 P_NAV_STD = 27
 P_YAW_STD = 28
 P_VEL_STD = 29
-N_P = 30
+P_IDX = 30        # 1/Δx, 1/Δy (multiplications in the per-filament loop)
+P_IDY = 31
+N_P = 32
 
 # ---- integer parameters IP ---------------------------------------------------------------
 IP_FLOW_EVERY = 0    # steps between flow updates
@@ -60,7 +63,8 @@ IP_CUR_EVERY = 4
 IP_NAV_EVERY = 5
 IP_WATER = 6         # 1 = speed through water, 0 = over ground
 IP_MARGIN = 7        # max releases one step may need room for
-N_IP = 8
+IP_ADV_EVERY = 8     # steps between re-interpolations of each filament's advection velocity
+N_IP = 9
 
 # ---- integer state IS --------------------------------------------------------------------
 S_K = 0          # absolute step counter (0 at construction)
@@ -72,15 +76,17 @@ S_ACTIVE = 5     # 1 = vehicle moves and sensors sample; 0 during spin-up
 S_RELEASED = 6
 S_REMOVED = 7
 S_DROPPED = 8    # releases lost to a full array (never expected; the caller grows it)
-N_S = 9
+S_FIDX = 9       # next unused normal in the flow buffer
+N_S = 10
 
 # ---- float state FS ----------------------------------------------------------------------
 F_TNEXT = 0      # absolute time of the next release, s
 F_AGE_SUM = 1    # Σ residence time of removed filaments, s (Little's law check)
 F_VX_ = 2        # vehicle true state: x, y, yaw, speed, vx, vy
 F_CMD = 8        # command heading, speed
-F_RD = 10        # readings: nav x, y, yaw, vx, vy, stamp; conc, stamp; flow u, v, stamp
-N_F = 21
+F_T = 10         # mission time, s (so the readings are one contiguous slice t..flow stamp)
+F_RD = 11        # readings: nav x, y, yaw, vx, vy, stamp; conc, stamp; flow u, v, stamp
+N_F = 22
 
 RD_NAV = 0
 RD_NAV_STAMP = 5
@@ -130,6 +136,22 @@ def bilerp(G, gx0, gy0, dx, dy, x, y):
     u = w00 * G[0, i, j] + w10 * G[0, i + 1, j] + w01 * G[0, i, j + 1] + w11 * G[0, i + 1, j + 1]
     v = w00 * G[1, i, j] + w10 * G[1, i + 1, j] + w01 * G[1, i, j + 1] + w11 * G[1, i + 1, j + 1]
     return u, v
+
+
+@njit(cache=True)
+def bilerp_inside(G, gx0, gy0, idx_, idy_, x, y):
+    """bilerp for a point inside the area (one node from the ghost ring): no clamping needed."""
+    fx = (x - gx0) * idx_
+    fy = (y - gy0) * idy_
+    i = int(fx)
+    j = int(fy)
+    a = fx - i
+    b = fy - j
+    u0 = G[0, i, j] + a * (G[0, i + 1, j] - G[0, i, j])
+    u1 = G[0, i, j + 1] + a * (G[0, i + 1, j + 1] - G[0, i, j + 1])
+    v0 = G[1, i, j] + a * (G[1, i + 1, j] - G[1, i, j])
+    v1 = G[1, i, j + 1] + a * (G[1, i + 1, j + 1] - G[1, i, j + 1])
+    return u0 + b * (u1 - u0), v0 + b * (v1 - v0)
 
 
 @njit(cache=True)
@@ -230,11 +252,14 @@ def concentration_one(P, F, n, k, x, y):
     for i in range(n):
         ddx = x - F[0, i]
         ddy = y - F[1, i]
+        d2 = ddx * ddx + ddy * ddy
         r2 = r0 + g * (k - F[2, i]) * dt
-        # same arithmetic as concentration_points, so the fluorometer equals concentration_at
-        e = (ddx * ddx + ddy * ddy) * (a / r2)
-        if e < EXP_CUTOFF:
-            c += qn / (r2 * math.sqrt(r2)) * math.exp(-e)
+        # Cheap pre-test without a division; then the same arithmetic as concentration_points,
+        # so the fluorometer reads exactly concentration_at.
+        if d2 * a < EXP_CUTOFF * r2:
+            e = d2 * (a / r2)
+            if e < EXP_CUTOFF:
+                c += qn / (r2 * math.sqrt(r2)) * math.exp(-e)
     return c
 
 
@@ -351,19 +376,20 @@ def vehicle_step(P, IP, FS, G):
 
 
 @njit(cache=True)
-def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, buf, sbuf):
+def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, fbuf, buf, sbuf):
     """Advance up to ``n_steps`` dt-steps; returns (steps_done, code).
 
-    Per step: flow update (every IP_FLOW_EVERY steps), filament advection by the interpolated
-    flow + Brownian increment σ√(elapsed)·N(0,1) every IP_DISP_EVERY steps, removal outside the
+    Per step: flow update (every IP_FLOW_EVERY steps), filament advection p += (u, v) dt by the
+    bilinearly interpolated flow (each filament's (u, v), rows 3–4 of F, re-interpolated every
+    IP_ADV_EVERY steps and at release) + Brownian increment σ√(elapsed)·N(0,1) every IP_DISP_EVERY steps, removal outside the
     area (order-preserving compaction), Poisson releases at the source (exponential gaps), vehicle,
     then sensor samples due at the new mission time.
     """
     dt = P[P_DT]
     gx0 = P[P_GX0]
     gy0 = P[P_GY0]
-    dx = P[P_DX]
-    dy = P[P_DY]
+    idx_ = P[P_IDX]
+    idy_ = P[P_IDY]
     x0 = P[P_X0]
     x1 = P[P_X1]
     y0 = P[P_Y0]
@@ -373,6 +399,7 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, buf, sbuf):
     nbuf = buf.shape[0]
     disp_every = IP[IP_DISP_EVERY]
     margin = IP[IP_MARGIN]
+    adv_every = IP[IP_ADV_EVERY]
     kick_full = sigma * math.sqrt(disp_every * dt)
     idx = IS[S_BIDX]
     n = IS[S_N]
@@ -380,19 +407,25 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, buf, sbuf):
     done = 0
     code = DONE
     while done < n_steps:
-        if idx + 2 * n + 2 * margin + 16 > nbuf or IS[S_SIDX] + 24 > sbuf.shape[0]:
+        if (idx + 2 * n + 2 * margin > nbuf or IS[S_SIDX] + 24 > sbuf.shape[0]
+                or IS[S_FIDX] + 16 > fbuf.shape[0]):
             code = NEED_NORMALS
             break
         if n + margin > cap:
             code = NEED_CAPACITY
             break
         if k % IP[IP_FLOW_EVERY] == 0:
-            idx = flow_update(P, IP, G, W, N, NM, buf, idx)
+            IS[S_FIDX] = flow_update(P, IP, G, W, N, NM, fbuf, IS[S_FIDX])
+        interp = k % adv_every == 0
         kick = (k + 1) % disp_every == 0
         kn = float(k + 1)
         j = 0
         for i in range(n):
-            u, v = bilerp(G, gx0, gy0, dx, dy, F[0, i], F[1, i])
+            if interp:
+                u, v = bilerp_inside(G, gx0, gy0, idx_, idy_, F[0, i], F[1, i])
+            else:
+                u = F[3, i]
+                v = F[4, i]
             x = F[0, i] + u * dt
             y = F[1, i] + v * dt
             if kick:
@@ -408,6 +441,8 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, buf, sbuf):
                 F[0, j] = x
                 F[1, j] = y
                 F[2, j] = F[2, i]
+                F[3, j] = u
+                F[4, j] = v
                 j += 1
             else:
                 IS[S_REMOVED] += 1
@@ -419,6 +454,9 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, buf, sbuf):
                 F[0, n] = P[P_SRC_X]
                 F[1, n] = P[P_SRC_Y]
                 F[2, n] = kn
+                u, v = bilerp_inside(G, gx0, gy0, idx_, idy_, P[P_SRC_X], P[P_SRC_Y])
+                F[3, n] = u
+                F[4, n] = v
                 n += 1
                 IS[S_RELEASED] += 1
             else:
@@ -448,4 +486,5 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, buf, sbuf):
     IS[S_N] = n
     IS[S_BIDX] = idx
     IS[S_K] = k
+    FS[F_T] = (k - IS[S_K0]) * dt
     return done, code

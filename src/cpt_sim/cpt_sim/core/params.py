@@ -157,6 +157,9 @@ class PlumeParams:
     dispersion_period : s, interval at which the Brownian increment is applied, with std
         σ·√(elapsed time) so the spread does not depend on it (a multiple of dt; default 0.1 s,
         test_plume shows the spread is unchanged vs. every step).
+    advection_period : s or None, interval at which each filament's advection velocity is
+        re-interpolated from the grid (None = at every flow update, when the grid changes;
+        ``dt`` = every step). See :mod:`cpt_sim.core.plume`.
     """
 
     source: tuple[float, float] = (20.0, 0.0)
@@ -167,6 +170,7 @@ class PlumeParams:
     q: float = 8.3e8
     concentration_form: str = "normalised"
     dispersion_period: float = 0.1
+    advection_period: float | None = None
 
     def __post_init__(self):
         _set(self, "source", _pair("plume.source", self.source))
@@ -178,6 +182,8 @@ class PlumeParams:
         if self.concentration_form not in ("normalised", "original"):
             raise ValueError(f"plume.concentration_form must be 'normalised' or 'original', got {self.concentration_form!r}")
         _set(self, "dispersion_period", _finite("plume.dispersion_period", self.dispersion_period, 0.0, strict=True))
+        if self.advection_period is not None:
+            _set(self, "advection_period", _finite("plume.advection_period", self.advection_period, 0.0, strict=True))
 
     @property
     def exponent_scale(self) -> float:

@@ -1,11 +1,15 @@
 """Filament plume after Farrell et al. 2002 (pompy ``PlumeModel``), as struct-of-arrays.
 
-Filaments live in one preallocated array ``F[3, capacity]`` (rows x, y and the release step);
-the first ``n`` columns are live. Per step (in :func:`cpt_sim.core.kernels.run_steps`):
+Filaments live in one preallocated array ``F[5, capacity]`` (rows x, y, release step, and the
+advection velocity u, v); the first ``n`` columns are live. Per step (in :func:`cpt_sim.core.kernels.run_steps`):
 
 - release: a Poisson process of rate ``release_rate`` at the source (exponential gaps, so the
   count per step is Poisson(rate·dt) exactly);
-- advection by the bilinearly interpolated flow, p ← p + (u, v) dt;
+- advection by the bilinearly interpolated flow, p ← p + (u, v) dt every step, where each
+  filament's (u, v) is re-interpolated every ``advection_period`` (default: at every flow update,
+  i.e. whenever the grid changes; the grid is constant in between) and at release. Over 0.1 s a
+  filament moves ~0.2 m of a 5 m cell, so this only skips re-evaluating an almost unchanged
+  bilinear weight; it cuts the step cost ~2× (test_plume compares it with every-step interpolation);
 - centre-line relative dispersion: a Brownian increment σ·√Δt·N(0, 1) per axis. It is applied
   every ``dispersion_period`` with Δt = the time since the previous increment (or since release),
   which has the same law as one increment per step, so the spread depends on neither dt nor
@@ -43,9 +47,11 @@ class Plume:
         speed = math.hypot(*flow_mean)
         reach = math.hypot(area.width, area.height)
         est = plume.release_rate * (reach / speed if speed > 0.1 else 600.0)
-        self.F = np.zeros((3, max(1024, int(2 * est))))
+        self.F = np.zeros((5, max(1024, int(2 * est))))
         self.r2 = np.zeros(self.F.shape[1])
         self.every = max(1, int(round(plume.dispersion_period / dt)))
+        self.adv_every = (max(1, int(round(plume.advection_period / dt))) if plume.advection_period is not None
+                          else None)
         # Most releases one step may bring (Poisson(rate·dt) tail, ~1e-12).
         lam = plume.release_rate * dt
         self.margin = int(lam + 12.0 * math.sqrt(lam) + 16)
@@ -55,7 +61,7 @@ class Plume:
         return self.F.shape[1]
 
     def grow(self, n: int) -> None:
-        F = np.zeros((3, 2 * self.capacity))
+        F = np.zeros((5, 2 * self.capacity))
         F[:, :n] = self.F[:, :n]
         self.F = F
         self.r2 = np.zeros(F.shape[1])
@@ -73,6 +79,10 @@ class Plume:
         P[kn.P_EXPO] = p.exponent_scale
         IP[kn.IP_DISP_EVERY] = self.every
         IP[kn.IP_MARGIN] = self.margin
+        if self.adv_every is not None:
+            IP[kn.IP_ADV_EVERY] = self.adv_every
+        else:
+            IP[kn.IP_ADV_EVERY] = IP[kn.IP_FLOW_EVERY]  # needs the flow's slots filled first
 
 
 def concentration_brute(xs, ys, fx, fy, r2, q: float, exponent_scale: float = 0.5) -> np.ndarray:

@@ -52,6 +52,12 @@ def fill_params(s: SensorParams, dt: float, P: np.ndarray, IP: np.ndarray) -> No
     IP[kn.IP_NAV_EVERY] = max(1, int(round(1.0 / (s.nav_rate * dt))))
 
 
-def readings_from(FS: np.ndarray, t: float) -> Readings:
-    r = FS[kn.F_RD: kn.F_RD + 11].tolist()
-    return Readings(t, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10])
+_FIELDS = tuple(f for f in Readings.__dataclass_fields__)
+
+
+def readings_from(FS: np.ndarray) -> Readings:
+    """Readings from the kernel's slots (t, then the 11 readings). Fills the instance dict
+    directly: the frozen dataclass __init__ costs more than the 10 simulation steps it reports on."""
+    r = object.__new__(Readings)
+    r.__dict__.update(zip(_FIELDS, FS[kn.F_T: kn.F_RD + 11].tolist(), strict=True))
+    return r

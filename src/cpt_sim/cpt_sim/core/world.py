@@ -8,14 +8,16 @@ One seeded object, no global state::
     w.advance(0.1)                 # round(0.1 / dt) steps, following the last command
     r = w.readings()               # sample-and-hold sensor values with their stamps
 
-Randomness: the constructor derives two independent child generators from ``rng`` (environment:
-corner noise, dispersion, releases; sensors: their noise) and fills normal buffers from them;
-the numba kernels only read those buffers. Same seed ⇒ bit-identical state; worlds never share
-RNG state; the plume does not depend on the vehicle's path, the sensor settings or on how
-``advance`` calls chunk the time (test_world).
+Randomness: the constructor derives three independent child generators from ``rng`` (flow:
+corner noise; plume: dispersion and releases; sensors: their noise) and fills normal buffers
+from them; the numba kernels only read those buffers. Same seed ⇒ bit-identical state; worlds
+never share RNG state; the flow does not depend on the plume parameters, and neither depends on
+the vehicle's path, the sensor settings or how ``advance`` calls chunk the time (test_world).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -30,7 +32,10 @@ from cpt_sim.core.vehicle import VehicleState
 
 __all__ = ["World", "Readings", "VehicleState"]
 
+_run_steps = kn.run_steps
+
 _BUF = 1 << 16
+_TWO_PI = 2.0 * math.pi
 
 
 class World:
@@ -48,17 +53,19 @@ class World:
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.params = params
-        seeds = rng.integers(0, 2**63 - 1, size=(2, 4))
+        self._dt = float(params.dt)
+        seeds = rng.integers(0, 2**63 - 1, size=(3, 4))
         self._env_rng = np.random.default_rng(seeds[0])
         self._sens_rng = np.random.default_rng(seeds[1])
+        self._flow_rng = np.random.default_rng(seeds[2])
         dt = params.dt
-        self.flow = FlowField(params.area, params.flow, dt, self._env_rng)
+        self.flow = FlowField(params.area, params.flow, dt, self._flow_rng)
         self.plume = Plume(params.area, params.plume, params.flow.mean, dt)
         self.P = np.zeros(kn.N_P)
         self.IP = np.zeros(kn.N_IP, dtype=np.int64)
         self.P[kn.P_DT] = dt
         self.flow.fill_params(self.P, self.IP)
-        self.plume.fill_params(self.P, self.IP)
+        self.plume.fill_params(self.P, self.IP)  # after the flow's (IP_ADV_EVERY default)
         vehicle_mod.fill_params(params.vehicle, self.P, self.IP)
         sensors_mod.fill_params(params.sensors, dt, self.P, self.IP)
         self.IS = np.zeros(kn.N_S, dtype=np.int64)
@@ -68,6 +75,7 @@ class World:
         self.FS[kn.F_CMD] = _wrap(params.start_yaw)
         self.buf = self._env_rng.standard_normal(max(_BUF, 8 * self.plume.capacity))
         self.sbuf = self._sens_rng.standard_normal(_BUF // 4)
+        self.fbuf = self._flow_rng.standard_normal(_BUF // 4)
         rate = params.plume.release_rate
         if rate > 0:
             e = 0.5 * (self.buf[0] ** 2 + self.buf[1] ** 2)
@@ -81,8 +89,9 @@ class World:
     # ---- time -------------------------------------------------------------------------------
     @property
     def t(self) -> float:
-        """Mission time, s (0 after :meth:`spin_up`, negative never)."""
-        return float((self.IS[kn.S_K] - self.IS[kn.S_K0]) * self.params.dt)
+        """Mission time, s (0 after :meth:`spin_up`)."""
+        k, k0 = self.IS[kn.S_K: kn.S_K0 + 1].tolist()
+        return (k - k0) * self._dt
 
     @property
     def dt(self) -> float:
@@ -98,13 +107,14 @@ class World:
         self._run(self.params.steps(self.params.spin_up_s))
         self.IS[kn.S_ACTIVE] = 1
         self.IS[kn.S_K0] = self.IS[kn.S_K]
+        self.FS[kn.F_T] = 0.0
         self._sample_all()
 
     def advance(self, duration_s: float) -> int:
         """Advance ``round(duration_s / dt)`` steps following the last command; returns the steps."""
         if not duration_s >= 0.0:
             raise ValueError(f"duration_s must be >= 0, got {duration_s!r}")
-        n = self.params.steps(duration_s)
+        n = int(round(duration_s / self._dt))
         self._run(n)
         return n
 
@@ -112,16 +122,17 @@ class World:
         """Heading (rad, ENU yaw) and speed (m/s, clipped to [0, max_speed]) for the guidance."""
         h = float(heading_rad)
         s = float(speed_mps)
-        if not (np.isfinite(h) and np.isfinite(s)):
+        if not (math.isfinite(h) and math.isfinite(s)):
             raise ValueError(f"command must be finite, got heading={heading_rad!r}, speed={speed_mps!r}")
-        self.FS[kn.F_CMD] = _wrap(h)
-        self.FS[kn.F_CMD + 1] = s
+        self.FS[kn.F_CMD: kn.F_CMD + 2] = ((h + math.pi) % _TWO_PI - math.pi, s)
 
     def _run(self, n: int) -> None:
         while n > 0:
-            done, code = kn.run_steps(n, self.P, self.IP, self.IS, self.FS, self.flow.G, self.flow.W,
-                                      self.flow.N, self.flow.NM, self.plume.F, self.buf, self.sbuf)
+            done, code = _run_steps(n, self.P, self.IP, self.IS, self.FS, self.flow.G, self.flow.W,
+                                    self.flow.N, self.flow.NM, self.plume.F, self.fbuf, self.buf, self.sbuf)
             n -= done
+            if code == kn.DONE:
+                break
             if code == kn.NEED_NORMALS:
                 self._refill()
             elif code == kn.NEED_CAPACITY:
@@ -131,7 +142,8 @@ class World:
 
     def _refill(self, size: int | None = None) -> None:
         """Keep the unread tail, append fresh normals (the consumed stream is the generator's in order)."""
-        for buf_name, idx_slot, rng in (("buf", kn.S_BIDX, self._env_rng), ("sbuf", kn.S_SIDX, self._sens_rng)):
+        for buf_name, idx_slot, rng in (("buf", kn.S_BIDX, self._env_rng), ("sbuf", kn.S_SIDX, self._sens_rng),
+                                        ("fbuf", kn.S_FIDX, self._flow_rng)):
             old = getattr(self, buf_name)
             i = int(self.IS[idx_slot])
             if buf_name == "buf" and size is not None and size > old.shape[0]:
@@ -154,7 +166,7 @@ class World:
     # ---- observation ------------------------------------------------------------------------
     def readings(self) -> Readings:
         """Latest (sample-and-hold) sensor values with their stamps, at mission time ``t``."""
-        return sensors_mod.readings_from(self.FS, self.t)
+        return sensors_mod.readings_from(self.FS)
 
     def vehicle_state(self) -> VehicleState:
         """True (x, y, yaw, vx, vy): m, rad ENU, ground velocity m/s."""
