@@ -1,0 +1,75 @@
+"""`cpt replay BAG.mcap [--rate R]`: republish a bag with its recorded QoS and /clock from log_time."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from cpt_bringup.errors import CptError
+
+COMMAND = "replay"
+HELP = "republish a bag (recorded QoS, /clock from log_time) so live nodes run on its time"
+DESCRIPTION = (
+    "Publishes every message of BAG.mcap (or --topics) in log_time order with the QoS its publishers "
+    "offered when recorded, and /clock (rosgraph_msgs/Clock) from log_time, paced at --rate times real "
+    "time (0 = as fast as possible, order kept). A recorded /clock is replaced by the generated one; "
+    "with --no-clock no clock is generated and a recorded /clock is replayed as it was."
+)
+
+
+def add_arguments(p):
+    p.add_argument("bag", metavar="BAG.mcap")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R", help="real-time factor (default 1; 0 = max)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
+    p.add_argument("--domain", type=int, metavar="N", help="ROS_DOMAIN_ID to publish on (default: environment)")
+    p.add_argument("--no-clock", dest="clock", action="store_false", help="do not publish /clock")
+    p.add_argument("--delay", type=float, default=0.5, metavar="S",
+                   help="s to wait for subscribers to discover the publishers before the first message (default 0.5)")
+
+
+def run(args) -> int:
+    from cpt_bringup.bag.errors import BagError
+    from cpt_bringup.bag.reader import BagReader
+
+    if args.rate < 0:
+        raise CptError("--rate must be >= 0 (0 = as fast as possible)")
+    try:
+        reader = BagReader(args.bag)
+    except BagError as exc:
+        raise CptError(str(exc)) from None
+    if reader.recovery is not None:
+        if reader.message_count == 0:
+            raise CptError(f"{args.bag}: truncated bag with no complete message ({reader.recovery.describe()})")
+        print(f"cpt replay: warning: truncated bag: {reader.recovery.describe()}", file=sys.stderr)
+    if args.domain is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from cpt_bringup.bag.replayer import Replayer
+
+    stop = []
+    old = {s: signal.signal(s, lambda *_: stop.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = rclpy.create_node("cpt_replay")
+        try:
+            replayer = Replayer(node, reader, args.rate, args.topics, args.clock)
+        except BagError as exc:
+            raise CptError(str(exc)) from None
+        n = replayer.run(delay=args.delay, should_stop=lambda: bool(stop))
+        if not stop:
+            replayer.wait_for_acks()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)
+    print(f"replayed {n} messages from {args.bag} at rate {args.rate:g}" + (" (interrupted)" if stop else ""))
+    return 130 if stop else 0

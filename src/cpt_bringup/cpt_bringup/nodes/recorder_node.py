@@ -1,0 +1,101 @@
+"""cpt_recorder_node: record topics to a rosbag2-compatible MCAP bag (like `ros2 bag record`).
+
+A thin rclpy wrapper over ``cpt_bringup.bag``: parameters, a discovery timer, a chunk-flush timer,
+and a clean close (summary + Statistics) on SIGINT/SIGTERM. A ``kill -9`` loses at most the open
+chunk, ≤ ``chunk_interval`` s of log time.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from cpt_bringup.bag.recorder import Recorder
+from cpt_bringup.bag.writer import SCENARIO_METADATA, BagWriter
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("cpt_recorder", **kwargs)
+
+        def param(name, default, description):
+            return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+
+        path = param("bag", "cpt.mcap", "Output bag file (.mcap).")
+        topics = param("topics", [""], "Topics to record; empty: every topic discovered.")
+        exclude = param("exclude", [""], "Topics never recorded.")
+        discovery_period = param("discovery_period", 0.5, "s between graph discoveries of new topics.")
+        chunk_interval = param("chunk_interval", 1.0,
+                               "s of log (and wall) time after which the open chunk is closed: the crash-loss bound.")
+        chunk_size = param("chunk_size", 1 << 20, "Bytes of uncompressed records after which a chunk is closed.")
+        compression = param("compression", "zstd", "Chunk compression: zstd | lz4 | none.")
+        depth = param("depth", 100, "Subscription history depth (messages).")
+        scenario_yaml = param("scenario_yaml", "", "Scenario YAML stored as MCAP metadata 'cpt_scenario'.")
+
+        topics = [t for t in topics if t] or None
+        self.writer = BagWriter(path, chunk_size=int(chunk_size), chunk_interval=float(chunk_interval),
+                                compression=compression)
+        if scenario_yaml:
+            self.writer.add_metadata(SCENARIO_METADATA, {"yaml": scenario_yaml})
+        self.recorder = Recorder(self, self.writer, topics, [t for t in exclude if t], int(depth))
+        self.recorder.discover()
+        self.create_timer(float(discovery_period), self.recorder.discover)
+        self.create_timer(max(0.05, float(chunk_interval) / 4), self.writer.flush_if_due)
+        self.get_logger().info(f"recording to {path} ({'all topics' if topics is None else ', '.join(topics)})")
+
+    def close(self) -> None:
+        self.recorder.close()
+        self.get_logger().info(f"closed {self.writer.path}: {self.writer.message_count} messages")
+
+
+class _Stop(Exception):
+    pass
+
+
+def _raise_stop(signum, frame):
+    raise _Stop
+
+
+def spin_until_signal(node: Node, duration: float | None = None) -> None:
+    """Spin until SIGINT/SIGTERM (or ``duration`` s of wall time), leaving the node to close cleanly."""
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    old = {s: signal.signal(s, _raise_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    t_end = None if duration is None else time.monotonic() + duration
+    try:
+        while rclpy.ok(context=node.context) and (t_end is None or time.monotonic() < t_end):
+            executor.spin_once(timeout_sec=0.1)
+    except (_Stop, KeyboardInterrupt):
+        pass
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        executor.remove_node(node)
+
+
+def main(args=None, parameter_overrides: list[Parameter] | None = None, duration: float | None = None) -> int:
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = RecorderNode(parameter_overrides=parameter_overrides or [])
+        spin_until_signal(node, duration)
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
