@@ -39,7 +39,9 @@ def test_different_seeds_give_different_plumes():
     b = World(SHORT, np.random.default_rng(2))
     a.spin_up()
     b.spin_up()
-    assert not np.array_equal(a.filaments()[1], b.filaments()[1][: a.n_filaments]) or a.n_filaments != b.n_filaments
+    n = min(a.n_filaments, b.n_filaments)
+    assert n > 100
+    assert not np.array_equal(a.filaments()[1][:n], b.filaments()[1][:n])
     assert not np.array_equal(a.flow.G, b.flow.G)
 
 
@@ -156,3 +158,16 @@ def test_spin_up_reaches_the_steady_filament_count():
             later.append(w.n_filaments)
     assert np.mean(at0) == pytest.approx(np.mean(later), rel=0.10)
     assert np.mean(later) > 300
+
+
+def test_growing_the_filament_arrays_does_not_change_the_results():
+    a = World(SHORT, np.random.default_rng(21))
+    b = World(SHORT, np.random.default_rng(21))
+    b.plume.F = np.zeros((b.plume.F.shape[0], 64))  # forces several doublings during spin-up
+    b.plume.r2 = np.zeros(64)
+    a.spin_up()
+    b.spin_up()
+    a.advance(20.0)
+    b.advance(20.0)
+    assert b.plume.capacity < a.plume.capacity
+    assert _state_equal(a, b)

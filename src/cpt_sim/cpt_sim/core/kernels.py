@@ -242,7 +242,8 @@ def flow_run(n_updates, P, IP, G, W, N, NM, buf, idx, px, py, out_u, out_v, out_
 
 @njit(cache=True)
 def concentration_one(P, F, n, k, x, y):
-    """C at (x, y) from n filaments at absolute step k (form and cutoff: see module docstring)."""
+    """C at (x, y) from n filaments at absolute step k: Σ Q/((2π)^{3/2} R³)·exp(−a r²/R²), terms
+    with a r²/R² ≥ EXP_CUTOFF skipped (exactly 0.0 anyway); see :mod:`cpt_sim.core.plume`."""
     dt = P[P_DT]
     a = P[P_EXPO]
     r0 = P[P_R0SQ]
