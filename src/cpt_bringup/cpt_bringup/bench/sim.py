@@ -3,7 +3,8 @@
 Keys: ``sim_step_us`` — wall µs per 0.01 s step at the steady filament count, in the mission
 runner's pattern (set_command + advance(0.1) + readings per control tick); ``sim_realtime_factor``
 — dt / that; ``sim_speedup_vs_loop`` — the loop reference's µs per step / ``sim_step_us``.
-Detail keys: the long-advance figure, spin-up wall time, first-call (compile or cache load) time,
+Each figure is the best of 3 repetitions (the machine is shared). Detail keys: both patterns,
+spin-up wall time, first-call (compile or cache load) time,
 and the projected wall time of 1000 Monte Carlo missions on 2 cores (simulator only).
 
 The reference (:class:`LoopReference`) is what pompy does: one Python object per filament, a
@@ -147,28 +148,36 @@ def run(quick: bool = False) -> dict:
     spin_wall = time.perf_counter() - t0
     dt = w.dt
 
+    # Best of 3 repetitions of each pattern: the machine is shared, the minimum is the cost.
+    reps = 3
     # Pattern 1: one long advance.
-    long_s = 50.0 if quick else 200.0
-    t0 = time.perf_counter()
-    w.advance(long_s)
-    long_us = (time.perf_counter() - t0) / w.params.steps(long_s) * 1e6
+    long_s = 20.0 if quick else 100.0
+    long_us = math.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        w.advance(long_s)
+        long_us = min(long_us, (time.perf_counter() - t0) / w.params.steps(long_s) * 1e6)
 
     # Pattern 2: the mission runner's control tick.
-    ticks = 500 if quick else 2000
-    t0 = time.perf_counter()
-    for k in range(ticks):
-        w.set_command(math.pi + 0.3 * math.sin(0.01 * k), 2.0)
-        w.advance(0.1)
-        w.readings()
-    tick_us = (time.perf_counter() - t0) / (ticks * w.params.steps(0.1)) * 1e6
+    ticks = 200 if quick else 1000
+    tick_us = math.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        for k in range(ticks):
+            w.set_command(math.pi + 0.3 * math.sin(0.01 * k), 2.0)
+            w.advance(0.1)
+            w.readings()
+        tick_us = min(tick_us, (time.perf_counter() - t0) / (ticks * w.params.steps(0.1)) * 1e6)
     n_fil = w.n_filaments
 
     ref = LoopReference(w)
-    n_ref = 50 if quick else 200
-    t0 = time.perf_counter()
-    for _ in range(n_ref):
-        ref.step()
-    loop_us = (time.perf_counter() - t0) / n_ref * 1e6
+    n_ref = 30 if quick else 100
+    loop_us = math.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        for _ in range(n_ref):
+            ref.step()
+        loop_us = min(loop_us, (time.perf_counter() - t0) / n_ref * 1e6)
 
     step_us = max(tick_us, long_us)
     mission_wall = spin_wall + 400.0 / dt * step_us * 1e-6

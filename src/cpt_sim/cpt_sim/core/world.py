@@ -127,12 +127,16 @@ class World:
         self.FS[kn.F_CMD: kn.F_CMD + 2] = ((h + math.pi) % _TWO_PI - math.pi, s)
 
     def _run(self, n: int) -> None:
+        stalled = 0
         while n > 0:
             done, code = _run_steps(n, self.P, self.IP, self.IS, self.FS, self.flow.G, self.flow.W,
                                     self.flow.N, self.flow.NM, self.plume.F, self.fbuf, self.buf, self.sbuf)
             n -= done
             if code == kn.DONE:
                 break
+            stalled = stalled + 1 if done == 0 else 0
+            if stalled > 2:  # buffers are sized so this cannot happen; fail loudly rather than spin
+                raise RuntimeError(f"simulation kernel made no progress (code {code})")
             if code == kn.NEED_NORMALS:
                 self._refill()
             elif code == kn.NEED_CAPACITY:
