@@ -1,0 +1,132 @@
+"""cpt declare-offline: the declarator core rerun on a recorded mission, from LCDPs or raw sensors."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import yaml
+
+from cpt_bringup.bag import BagWriter
+from cpt_bringup.bag.offline import declare_offline
+from cpt_bringup.bag.writer import SCENARIO_METADATA
+from cpt_bringup.cli.main import main as cpt_main
+
+
+def _lcdp_points() -> list[tuple[float, float, float]]:
+    """(T_last, x, y): four far-apart LCDPs, then a cluster near (22, 0) that tightens with time."""
+    pts = [(10.0 * k, 70.0 - 10.0 * k, 5.0 * (-1) ** k) for k in range(4)]
+    for k in range(12):
+        r = 4.0 * 0.8 ** k
+        pts.append((40.0 + 10.0 * k, 22.0 + r * math.cos(2.1 * k), r * math.sin(1.7 * k)))
+    return pts
+
+
+def _expected(eps_t: float, n_dec: int = 6):
+    from cpt_behaviors.core.types import Lcdp
+    from cpt_declare.core.methods import DeclareParams, make_declarator
+
+    d = make_declarator("siz_t", DeclareParams(eps_t=eps_t, n_dec=n_dec))
+    for t, x, y in _lcdp_points():
+        if (res := d.add_lcdp(Lcdp(t, x, y), t + 0.5)) is not None:
+            return res
+    return None
+
+
+def write_mission(path, eps_t_recorded: float = 6.0, scenario_sets: list[str] | None = None):
+    from geometry_msgs.msg import PointStamped
+
+    from cpt_bringup.core.scenario import load_scenario
+    from cpt_interfaces.msg import Lcdp
+
+    dec = _expected(eps_t_recorded)
+    with BagWriter(path) as w:
+        if scenario_sets is not None:
+            w.add_metadata(SCENARIO_METADATA, {"yaml": yaml.safe_dump(load_scenario(None, scenario_sets))})
+        for t, x, y in _lcdp_points():
+            m = Lcdp()
+            m.header.frame_id = "map"
+            m.header.stamp.sec, m.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+            m.point.x, m.point.y = x, y
+            w.write_message("/cpt/lcdp", m, int((t + 0.5) * 1e9))
+            if dec is not None and abs(t + 0.5 - dec.t) < 1e-9:
+                p = PointStamped()
+                p.header.frame_id = "map"
+                p.point.x, p.point.y = dec.x, dec.y
+                w.write_message("/cpt/declared_source", p, int((t + 0.5) * 1e9) + 1)
+    return dec
+
+
+def test_unchanged_parameters_reproduce_the_recorded_declaration_exactly(tmp_path, capsys):
+    dec = write_mission(tmp_path / "m.mcap")
+    assert dec is not None
+    assert cpt_main(["declare-offline", str(tmp_path / "m.mcap"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["declared"] == [dec.x, dec.y] and out["matches_recorded"] is True
+    assert out["method"] == "siz_t" and out["lcdp_count"] == len(_lcdp_points())
+    assert out["t_declare_s"] == dec.t and out["scenario"] == "paper"
+
+
+def test_changed_eps_t_changes_the_declaration(tmp_path, capsys):
+    dec = write_mission(tmp_path / "m.mcap")
+    assert cpt_main(["declare-offline", str(tmp_path / "m.mcap"), "--set", "declare.eps_t=2.0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["eps_t"] == 2.0 and out["matches_recorded"] is False
+    assert out["declared"] != [dec.x, dec.y] and out["lcdps_used"] > dec.n_used
+    assert cpt_main(["declare-offline", str(tmp_path / "m.mcap"), "--set", "declare.n_dec=3"]) == 0
+    assert "DIFFERENT" in capsys.readouterr().out
+
+
+def test_scenario_stored_in_the_bag_sets_the_parameters(tmp_path):
+    dec = write_mission(tmp_path / "m.mcap", eps_t_recorded=3.0, scenario_sets=["declare.eps_t=3.0"])
+    r = declare_offline(tmp_path / "m.mcap")
+    assert r.eps_t == 3.0 and r.matches_recorded is True and r.declared == [dec.x, dec.y]
+
+
+def test_bad_parameters_and_missing_topics_are_one_line_errors(tmp_path, capsys):
+    write_mission(tmp_path / "m.mcap")
+    for args in (["--set", "declare.eps_t=-1"], ["--set", "declare.epst=3"], ["--from-sensors"]):
+        assert cpt_main(["declare-offline", str(tmp_path / "m.mcap"), *args]) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def write_sensor_track(path, threshold_inside: float = 1e3):
+    """A vehicle zig-zagging across a plume band |y| < 2 (flow +x, 2 m/s), 10 Hz sensors."""
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+
+    from cpt_interfaces.msg import Concentration
+
+    with BagWriter(path) as w:
+        x, y, heading = 80.0, -12.0, math.pi / 2
+        for k in range(1200):  # 120 s
+            t = 0.1 * k
+            if abs(y) > 12.0 and math.sin(heading) * y > 0:
+                heading = -heading  # turn back across the plume
+            x -= 0.1 * 0.4
+            y += 0.1 * 2.0 * math.sin(heading)
+            stamp = (int(t), int(round((t - int(t)) * 1e9)))
+            o = Odometry()
+            o.header.stamp.sec, o.header.stamp.nanosec = stamp
+            o.pose.pose.position.x, o.pose.pose.position.y = x, y
+            o.pose.pose.orientation.z, o.pose.pose.orientation.w = math.sin(heading / 2), math.cos(heading / 2)
+            c = TwistStamped()
+            c.header.stamp.sec, c.header.stamp.nanosec = stamp
+            c.twist.linear.x = 2.0
+            f = Concentration(concentration=threshold_inside if abs(y) < 2.0 else 0.0)
+            f.header.stamp.sec, f.header.stamp.nanosec = stamp
+            ns = int(round(t * 1e9))
+            w.write_message("/nav/odom", o, ns)
+            w.write_message("/sensors/current", c, ns)
+            w.write_message("/sensors/fluorometer", f, ns)
+
+
+def test_from_sensors_rederives_lcdps_from_a_track_through_a_plume(tmp_path, capsys):
+    write_sensor_track(tmp_path / "s.mcap")
+    assert cpt_main(["declare-offline", str(tmp_path / "s.mcap"), "--from-sensors", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["lcdps_from"] == "sensors" and out["lcdp_count"] >= 5  # one per crossing
+    assert out["recorded_declared"] is None and out["matches_recorded"] is None
+    r = declare_offline(tmp_path / "s.mcap", ["behaviors.threshold=5000.0"], from_sensors=True)
+    assert r.lcdp_count == 0 and r.declared is None  # nothing above a higher threshold
