@@ -4,3 +4,9 @@
 std_msgs/Header header
 # (x_last, y_last) in m, map frame; z is 0 (2-D problem).
 geometry_msgs/Point point
+# Low-pass filtered measured water velocity at T_last, m/s, map frame (z = 0); NaN if unknown.
+# Up-flow-aware declarators (joe2005, refined) use it.
+geometry_msgs/Vector3 flow
+# When Maintain-Plume emitted the LCDP: the control tick at which contact had been lost for
+# lambda s (T_last + lambda, rounded up to a tick). Declare-Source uses it as the declaration time.
+builtin_interfaces/Time emitted

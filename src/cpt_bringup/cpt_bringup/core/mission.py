@@ -17,7 +17,6 @@ the start to the return home.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,8 +27,10 @@ from cpt_behaviors.core.find_plume import FindPlume
 from cpt_behaviors.core.maintain_plume import MaintainPlume
 from cpt_behaviors.core.reacquire_plume import ReacquirePlume
 from cpt_behaviors.core.types import Sensing
+from cpt_behaviors.core.wire import sensing_over_wire
 from cpt_bringup.core import params as P
 from cpt_declare.core.methods import make_declarator
+from cpt_sim.core.scoring import Scorer
 from cpt_sim.core.world import World
 
 #: behaviors of the in-process runner, low -> high priority (the arbiter's default order)
@@ -48,20 +49,20 @@ class Trace:
 
 
 class Mission:
-    """One seeded mission; ``tick()`` advances one control period, ``result()`` scores it."""
+    """One seeded mission; ``tick()`` advances one control period, ``result()`` scores it.
+
+    Times: the simulator's clock starts with the plume spin-up, so mission time 0 is ROS time
+    ``t0 = plume.spin_up_s`` (what the graph's /clock shows); results are relative to t0.
+    """
 
     def __init__(self, scenario: dict, seed: int, trace: bool = False):
         self.scenario = scenario
         self.seed = int(seed)
-        m = scenario["mission"]
-        self.period = float(m["control_period"])
-        self.t_max = float(scenario["t_max"])
-        # the return home may run past T_max (the paper fails a mission only for a late declaration)
-        self.t_hard = 2.0 * self.t_max
-        self.success_radius = float(m["success_radius"])
-        self.source = tuple(scenario["source"])
+        self.period = float(scenario["mission"]["control_period"])
         rng = np.random.default_rng(self.seed)
-        self.world = World(P.world_params(scenario), rng)
+        wp = P.world_params(scenario)
+        self.world = World(wp, rng)
+        self.t0 = wp.spin_up_s
         bp = P.behavior_params(scenario)
         self.find = FindPlume(bp["find_plume"])
         self.maintain = MaintainPlume(bp["maintain_plume"])
@@ -69,18 +70,17 @@ class Mission:
         self.declare_layer = DeclareSource(bp["declare_source"])
         self.arbiter = Arbiter(ArbiterParams.from_order(BEHAVIORS))
         self.declarator = make_declarator(scenario["declare"]["method"], P.declare_params(scenario))
+        self.scorer = Scorer(P.scoring_params(scenario), t0=self.t0)
         self.trace = Trace() if trace else None
         self.lcdp_count = 0
-        self.t_first_within: float | None = None
         self.declaration = None
-        self.t_complete: float | None = None
         self.done = False
         self.world.spin_up()
 
     def sensing(self) -> Sensing:
+        """This tick's readings, converted exactly as a behavior node converts the messages."""
         r = self.world.readings()
-        return Sensing(t=r.t, x=r.x, y=r.y, yaw=r.yaw, flow_u=r.flow_u, flow_v=r.flow_v,
-                       concentration=r.concentration)
+        return sensing_over_wire(self.t0 + r.t, r.x, r.y, r.yaw, r.flow_u, r.flow_v, r.concentration)
 
     def tick(self) -> bool:
         """One control tick; returns False once the mission has ended."""
@@ -89,21 +89,17 @@ class Mission:
         s = self.sensing()
         t = s.t
         truth = self.world.vehicle_state()
-        if self.t_first_within is None and math.hypot(truth.x - self.source[0], truth.y - self.source[1]) \
-                <= self.success_radius:
-            self.t_first_within = t
+        self.scorer.observe(t, truth.x, truth.y)
         commands = [self.find.step(s), self.maintain.step(s), self.reacquire.step(s), self.declare_layer.step(s)]
         if self.declare_layer.mission_complete:
-            self.t_complete = t
-            self.done = True
-            return False
+            self.scorer.complete(t)
         lcdp = self.maintain.pop_lcdp()
         new_declaration = None
         if lcdp is not None and self.declaration is None:
             self.lcdp_count += 1
             if self.trace is not None:
                 self.trace.lcdps.append((lcdp.t_last, lcdp.x, lcdp.y))
-            new_declaration = self.declarator.add_lcdp(lcdp)
+            new_declaration = self.declarator.add_lcdp(lcdp, t=t)
         result = self.arbiter.step(t, commands, yaw=s.yaw)
         if self.trace is not None:
             self.trace.t.append(t)
@@ -111,9 +107,11 @@ class Mission:
             self.trace.y.append(truth.y)
             self.trace.active.append(result.active_behavior)
         if new_declaration is not None:
+            # reaches the Declare-Source layer next tick, as over /cpt/declared_source in the graph
             self.declaration = new_declaration
+            self.scorer.declare(new_declaration.t, new_declaration.x, new_declaration.y)
             self.declare_layer.on_declared(new_declaration.x, new_declaration.y)
-        if (self.declaration is None and t >= self.t_max) or t >= self.t_hard:
+        if self.scorer.finished(t):
             self.done = True
             return False
         self.world.set_command(result.command.heading, result.command.speed)
@@ -127,21 +125,8 @@ class Mission:
 
     def result(self) -> dict:
         """The fixed mission JSON keys (DESIGN.md) plus detail keys used by Monte Carlo."""
-        d = self.declaration
-        sx, sy = self.source
-        out = {"outcome": "over_time", "declared": None, "error_m": None, "t_declare_s": None, "t_d_s": None,
-               "t_mission_s": self.t_complete, "lcdp_count": self.lcdp_count, "seed": self.seed,
-               "dx_m": None, "dy_m": None, "downflow_m": None, "method": self.scenario["declare"]["method"]}
-        if d is not None and d.t <= self.t_max:
-            err = math.hypot(d.x - sx, d.y - sy)
-            mu, mv = self.scenario["flow"]["mean"]
-            norm = math.hypot(mu, mv) or 1.0
-            out.update(
-                outcome="success" if err <= self.success_radius else "spurious",
-                declared=[d.x, d.y], error_m=err, t_declare_s=d.t,
-                t_d_s=(d.t - self.t_first_within) if self.t_first_within is not None else None,
-                dx_m=d.x - sx, dy_m=d.y - sy, downflow_m=((d.x - sx) * mu + (d.y - sy) * mv) / norm,
-            )
+        out = self.scorer.result(self.lcdp_count, self.seed)
+        out["method"] = self.scenario["declare"]["method"]
         return out
 
 

@@ -15,6 +15,7 @@ from cpt_behaviors.core.reacquire_plume import ReacquirePlumeParams
 from cpt_behaviors.core.types import DetectionParams
 from cpt_declare.core.methods import DeclareParams
 from cpt_sim.core.params import AreaParams, FlowParams, PlumeParams, SensorParams, VehicleParams, WorldParams
+from cpt_sim.core.scoring import ScoringParams
 
 
 def _pair(v) -> tuple[float, float]:
@@ -69,3 +70,9 @@ def behavior_params(s: dict) -> dict:
 
 def declare_params(s: dict) -> DeclareParams:
     return _fill(DeclareParams, s["declare"])
+
+
+def scoring_params(s: dict) -> ScoringParams:
+    t_max = float(s["t_max"])
+    return ScoringParams(source=_pair(s["source"]), success_radius=s["mission"]["success_radius"], t_max=t_max,
+                         t_hard=2.0 * t_max, flow_mean=_pair(s["flow"]["mean"]))

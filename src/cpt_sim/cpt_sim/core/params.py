@@ -148,7 +148,11 @@ class PlumeParams:
     source : (x, y) release point, m (paper's true source (20, 0)).
     release_rate : mean Poisson release rate, filaments/s (paper: 10).
     sigma : centre-line relative dispersion, m/√s; each filament gets a Brownian increment
-        σ·√Δt·N(0, 1) per axis (ref ≈ 2, pompy's ``centre_rel_diff_scale``).
+        σ·√Δt·N(0, 1) per axis. Default 0.2: pompy's ``centre_rel_diff_scale`` = 2 is a white
+        velocity noise multiplied by dt (x += (u + 2·n)·dt), whose spread at the paper's dt = 0.01 s
+        is that of the dt-free SDE with σ = 2·√0.01 = 0.2 m/√s — the same equivalence as the corner
+        noise gain G·√dt. (σ = 2 in the SDE form would spread filaments 2 m up-flow of the source
+        within a second against the 2 m/s flow, unlike the paper's plume.)
     r0_sq, gamma : growth R² = R₀² + γ t, m² and m²/s (ref 0.001, 0.001; "Model 2").
     q : filament content Q (ref 8.3e8).
     concentration_form : "normalised" (pompy, default): C = Σ Q/((2π)^{3/2} R³)·exp(−r²/(2R²)),
@@ -164,7 +168,7 @@ class PlumeParams:
 
     source: tuple[float, float] = (20.0, 0.0)
     release_rate: float = 10.0
-    sigma: float = 2.0
+    sigma: float = 0.2
     r0_sq: float = 0.001
     gamma: float = 0.001
     q: float = 8.3e8

@@ -1,0 +1,51 @@
+"""How values cross the ROS wire, as pure functions both sides share.
+
+The in-process runner passes every sensor value through these same conversions, so a behavior
+sees bit-identical inputs whether it runs in one loop or as a node fed by topics (lockstep
+equivalence, DESIGN.md "Time and lockstep"). Times on the wire are integer nanoseconds
+(builtin_interfaces/Time); yaw travels as a z-rotation quaternion (nav_msgs/Odometry).
+"""
+
+from __future__ import annotations
+
+import math
+
+from cpt_behaviors.core.types import Sensing
+
+NS_PER_S = 1_000_000_000
+
+
+def to_ns(t: float) -> int:
+    """Seconds -> integer nanoseconds (the stamp a publisher writes)."""
+    return int(round(t * NS_PER_S))
+
+
+def from_ns(ns: int) -> float:
+    """Integer nanoseconds -> seconds (what a subscriber reads)."""
+    return ns / NS_PER_S
+
+
+def stamp_to_ns(sec: int, nanosec: int) -> int:
+    return int(sec) * NS_PER_S + int(nanosec)
+
+
+def ns_to_stamp(ns: int) -> tuple[int, int]:
+    """Nanoseconds -> (sec, nanosec) of builtin_interfaces/Time (nanosec in [0, 1e9))."""
+    return divmod(int(ns), NS_PER_S)
+
+
+def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``yaw`` rad about +z (REP-103)."""
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rad, ENU, in (-pi, pi]) of a quaternion; roll/pitch are ignored (2-D problem)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def sensing_over_wire(t: float, x: float, y: float, yaw: float, flow_u: float, flow_v: float,
+                      concentration: float) -> Sensing:
+    """The Sensing a behavior node would build from messages carrying these values."""
+    return Sensing(t=from_ns(to_ns(t)), x=x, y=y, yaw=yaw_from_quaternion(*quaternion_from_yaw(yaw)),
+                   flow_u=flow_u, flow_v=flow_v, concentration=concentration)

@@ -1,0 +1,81 @@
+"""Mission scoring by the paper's definitions (Li et al. Sec. IV), from the simulator's truth.
+
+success: declared by T_max within ``success_radius`` (10 m) of the true source; spurious:
+declared farther; over_time: no declaration by T_max. T_D runs from the first time the true
+vehicle is within 10 m of the source to the declaration; T_T from the start until the vehicle is
+home again. All times are reported relative to the mission start ``t0`` (the simulator's clock
+includes the plume spin-up). Shared by the in-process runner and the simulator node, so both
+score identically.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+OUTCOMES = ("success", "spurious", "over_time")
+
+
+@dataclass(frozen=True)
+class ScoringParams:
+    source: tuple[float, float] = (20.0, 0.0)
+    success_radius: float = 10.0
+    t_max: float = 1000.0
+    #: the return home may run past T_max (only a late *declaration* fails a mission); stop here
+    t_hard: float = 2000.0
+    #: mean flow (m/s), to split the error into down-flow (+) and cross-flow parts
+    flow_mean: tuple[float, float] = (2.0, 0.0)
+
+
+class Scorer:
+    def __init__(self, params: ScoringParams, t0: float = 0.0):
+        self.p = params
+        self.t0 = float(t0)
+        self.t_first_within: float | None = None
+        self.declaration: tuple[float, float, float] | None = None  # (t, x, y), absolute time
+        self.t_complete: float | None = None
+
+    def observe(self, t: float, x: float, y: float) -> None:
+        """The true vehicle position at a control tick (absolute time t, s)."""
+        if self.t_first_within is None and math.hypot(x - self.p.source[0], y - self.p.source[1]) \
+                <= self.p.success_radius:
+            self.t_first_within = t
+
+    def declare(self, t: float, x: float, y: float) -> None:
+        """A source declaration (the first one counts)."""
+        if self.declaration is None:
+            self.declaration = (float(t), float(x), float(y))
+
+    def complete(self, t: float) -> None:
+        """The vehicle is home after declaring: mission complete."""
+        if self.t_complete is None:
+            self.t_complete = float(t)
+
+    def finished(self, t: float) -> bool:
+        """True once nothing can change the result any more (complete, late, or out of time)."""
+        if self.t_complete is not None:
+            return True
+        if t - self.t0 >= self.p.t_hard:
+            return True
+        return self.declaration is None and t - self.t0 >= self.p.t_max
+
+    def result(self, lcdp_count: int, seed: int) -> dict:
+        """The fixed mission JSON keys (DESIGN.md) plus dx/dy/down-flow detail keys."""
+        out = {"outcome": "over_time", "declared": None, "error_m": None, "t_declare_s": None, "t_d_s": None,
+               "t_mission_s": None if self.t_complete is None else self.t_complete - self.t0,
+               "lcdp_count": int(lcdp_count), "seed": int(seed), "dx_m": None, "dy_m": None, "downflow_m": None}
+        d = self.declaration
+        if d is None or d[0] - self.t0 > self.p.t_max:
+            return out
+        t, x, y = d
+        sx, sy = self.p.source
+        err = math.hypot(x - sx, y - sy)
+        mu, mv = self.p.flow_mean
+        norm = math.hypot(mu, mv) or 1.0
+        out.update(
+            outcome="success" if err <= self.p.success_radius else "spurious",
+            declared=[x, y], error_m=err, t_declare_s=t - self.t0,
+            t_d_s=(t - self.t_first_within) if self.t_first_within is not None and self.t_first_within <= t else None,
+            dx_m=x - sx, dy_m=y - sy, downflow_m=((x - sx) * mu + (y - sy) * mv) / norm,
+        )
+        return out
