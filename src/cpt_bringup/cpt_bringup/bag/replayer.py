@@ -67,6 +67,7 @@ class Replayer:
         self.publish_clock(t0)
         if delay > 0:
             time.sleep(delay)
+            self.publish_clock(t0)  # again, for subscribers matched during the delay
         wall0 = time.monotonic()
         last_clock = t0
         for m in msgs:

@@ -1,0 +1,146 @@
+"""Record and replay against live processes: cpt record closes cleanly on SIGINT and survives kill -9;
+cpt replay republishes in order with the recorded QoS and drives /clock from log_time."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+
+from cpt_bringup import procs
+from cpt_bringup.bag import BagReader, BagWriter
+from cpt_bringup.bag import qos as bag_qos
+
+PUBLISHER = """
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node("cpt_test_bag_publisher")
+seq = node.create_publisher(PointStamped, "/cpt_test/seq", QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+latched = node.create_publisher(String, "/cpt_test/latched", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+latched.publish(String(data="latched"))
+count = [0]
+def tick():
+    m = PointStamped()
+    m.header.stamp = node.get_clock().now().to_msg()
+    m.point.x = float(count[0])
+    count[0] += 1
+    seq.publish(m)
+node.create_timer(0.02, tick)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+
+
+def _record(spawn, tmp_path, wait_s: float):
+    bag = tmp_path / "live.mcap"
+    spawn([sys.executable, "-c", PUBLISHER])
+    log = open(tmp_path / "record.log", "w+")  # noqa: SIM115 - read back below
+    rec = spawn([procs.executable("cpt"), "record", str(bag), "/cpt_test/seq", "/cpt_test/latched", "--wall-time",
+                 "--discovery-period", "0.2"], stdout=log, stderr=log)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 20:
+        log.seek(0)
+        text = log.read()
+        if "recording /cpt_test/seq" in text and "recording /cpt_test/latched" in text:
+            break
+        assert rec.poll() is None, text
+        time.sleep(0.1)
+    else:
+        raise AssertionError("recorder never subscribed: " + text)
+    time.sleep(wait_s)
+    return bag, rec, log
+
+
+def _counters(reader: BagReader) -> list[int]:
+    from rclpy.serialization import deserialize_message  # noqa: F401 - reader.deserialized uses it
+
+    return [int(m.point.x) for _, m in reader.deserialized(["/cpt_test/seq"])]
+
+
+def test_record_closes_the_bag_with_statistics_on_sigint(spawn, tmp_path):
+    bag, rec, log = _record(spawn, tmp_path, 1.5)
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=10) == 0
+    r = BagReader(bag)
+    assert r.recovery is None and r.has_summary
+    assert r.statistics.message_count == r.message_count > 40
+    seq = _counters(r)
+    assert seq == list(range(seq[0], seq[0] + len(seq)))  # nothing dropped, in order
+    assert [m.data for _, m in r.deserialized(["/cpt_test/latched"])] == ["latched"]
+    assert r.topics["/cpt_test/latched"].offered_qos_profiles[0]["durability"] == "transient_local"
+    assert r.topics["/cpt_test/seq"].offered_qos_profiles[0]["reliability"] == "reliable"
+    assert r.topics["/cpt_test/seq"].type_hash.startswith("RIHS01_")
+
+
+def test_kill_9_of_the_recorder_loses_at_most_the_last_second(spawn, tmp_path):
+    bag, rec, log = _record(spawn, tmp_path, 2.5)
+    t_kill = time.time_ns()
+    rec.kill()
+    rec.wait(timeout=5)
+    r = BagReader(bag)
+    assert r.recovery is not None and not r.has_summary
+    seq = _counters(r)
+    assert len(seq) > 40 and seq == list(range(seq[0], seq[0] + len(seq)))
+    lost_s = (t_kill - r.end_time) / 1e9
+    assert lost_s <= 1.0 + 0.3, (lost_s, r.recovery.describe())  # chunk_interval + scheduling slack
+
+
+def _replay_bag(path, n: int = 50, t0_s: float = 100.0):
+    from geometry_msgs.msg import PointStamped
+    from rosgraph_msgs.msg import Clock
+
+    latched = [bag_qos.profile(depth=1, durability="transient_local")]
+    with BagWriter(path) as w:
+        src = PointStamped()
+        src.point.x = 20.5
+        w.write_message("/cpt/declared_source", src, int(t0_s * 1e9), offered_qos_profiles=latched)
+        for k in range(n):
+            t = int((t0_s + 0.02 * k) * 1e9)
+            m = PointStamped()
+            m.point.x = float(k)
+            w.write_message("/cpt_test/seq", m, t, offered_qos_profiles=[bag_qos.profile(depth=10)])
+            c = Clock()
+            c.clock.sec = 1  # a recorded /clock that replay must replace with log_time
+            w.write_message("/clock", c, t)
+    return [int((t0_s + 0.02 * k) * 1e9) for k in range(n)]
+
+
+def test_replay_publishes_in_order_with_recorded_qos_and_clock_from_log_time(ros_context, spawn, tmp_path):
+    from geometry_msgs.msg import PointStamped
+    from rclpy import create_node
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    log_times = _replay_bag(tmp_path / "r.mcap")
+    node = create_node("cpt_test_replay_sub", context=ros_context)
+    seq, clock, declared, offered = [], [], [], {}
+    node.create_subscription(PointStamped, "/cpt_test/seq", lambda m: seq.append(m.point.x),
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    node.create_subscription(PointStamped, "/cpt/declared_source", lambda m: declared.append(m.point.x),
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                             QoSProfile(depth=100))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    player = spawn([procs.executable("cpt"), "replay", str(tmp_path / "r.mcap"), "--rate", "1", "--delay", "1.0"])
+    t0 = time.monotonic()
+    while (player.poll() is None or len(seq) < 50) and time.monotonic() - t0 < 20:
+        ex.spin_once(timeout_sec=0.02)
+        if not offered:
+            for info in node.get_publishers_info_by_topic("/cpt/declared_source"):
+                offered["durability"] = info.qos_profile.durability.name
+                offered["reliability"] = info.qos_profile.reliability.name
+    node.destroy_node()
+    assert player.returncode == 0, player.stderr.read()
+    assert seq == [float(k) for k in range(50)]
+    assert declared == [20.5]
+    assert offered == {"durability": "TRANSIENT_LOCAL", "reliability": "RELIABLE"}
+    assert clock and clock == sorted(clock) and set(clock) <= set(log_times)
+    assert clock[0] == log_times[0] and clock[-1] == log_times[-1]
