@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from cpt_vision.core.colour import correct
+from cpt_vision.core.colour import contrast_pattern, preprocess
 from cpt_vision.core.image import check_rgb
 from cpt_vision.core.verify import Verdict, VerifyParams, blob_verdict
 
@@ -22,23 +22,34 @@ __all__ = ["CrispParams", "crisp_mask", "crisp_verify"]
 
 @dataclass(frozen=True)
 class CrispParams:
-    """hue_tol: degrees; s_min, v_min: 8-bit floors. Values chosen by the grid search described in evaluate."""
+    """hue_tol: degrees; s_min, v_min: 8-bit floors.
+
+    Defaults: the best accuracy + IoU of a grid search on the tuning set (evaluate seed 1000, n 120),
+    correct ∈ {restore, none} × hue_tol ∈ {15, 25, 35, 50} × s_min ∈ {60, 100, 140} × v_min ∈
+    {80, 150, 200} — the same tuning set and budget as the fuzzy terms.
+    """
 
     pattern_rgb: tuple[int, int, int] = (255, 0, 170)
-    hue_tol: float = 25.0
-    s_min: int = 60
-    v_min: int = 50
-    correct: bool = True
+    hue_tol: float = 35.0
+    s_min: int = 100
+    v_min: int = 150
+    correct: str = "restore"
+    contrast_gain: float = 1.5
     background_rgb: tuple[int, int, int] = (190, 174, 132)
-    dark_fraction: float = 0.55
+    dark_fraction: float = 0.25  # calibrated on the tuning seed of the evaluation (see evaluate)
+    flat_field: bool = True
 
 
 def crisp_mask(image_rgb: np.ndarray, params: CrispParams = CrispParams()) -> np.ndarray:
     """uint8 0/255 mask of pixels inside the HSV box (OpenCV hue 0–179 = 0–358°)."""
     check_rgb(image_rgb)
-    img = correct(image_rgb, params.background_rgb, params.dark_fraction) if params.correct else image_rgb
+    img = preprocess(image_rgb, params.correct, params.background_rgb, params.dark_fraction, params.contrast_gain,
+                     params.flat_field)
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV)
-    px = np.array(params.pattern_rgb, np.uint8).reshape(1, 1, 3)
+    pattern = params.pattern_rgb
+    if params.correct == "contrast":
+        pattern = contrast_pattern(pattern, params.background_rgb, params.contrast_gain)
+    px = np.array(pattern, np.uint8).reshape(1, 1, 3)
     h0 = float(cv2.cvtColor(px, cv2.COLOR_RGB2HSV)[0, 0, 0])
     tol = params.hue_tol / 2.0  # OpenCV's 8-bit hue is degrees / 2
     lo, hi = h0 - tol, h0 + tol
@@ -59,4 +70,4 @@ def crisp_verify(image_rgb: np.ndarray, params: CrispParams = CrispParams(),
     """Verdict of the crisp baseline (no hysteresis: it has no graded degree)."""
     verify_params = VerifyParams() if verify_params is None else verify_params
     mask = crisp_mask(image_rgb, params)
-    return blob_verdict(mask, None, lambda where: np.ones(int(np.count_nonzero(where)) or 1), verify_params)
+    return blob_verdict(mask, None, lambda region, where: np.ones(max(int(np.count_nonzero(where)), 1)), verify_params)

@@ -15,9 +15,10 @@ import functools
 import cv2
 import numpy as np
 
-__all__ = ["SPACES", "correction_lut", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
+__all__ = ["SPACES", "CORRECTIONS", "preprocess", "flatten", "correction_lut", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
 
 SPACES = ("rgb", "hsv", "lab")
+CORRECTIONS = ("none", "restore", "contrast")
 
 _I = np.arange(256, dtype=np.float64) / 255.0
 _LIN = np.where(_I <= 0.04045, _I / 12.92, ((_I + 0.055) / 1.055) ** 2.4)  # sRGB code → linear
@@ -29,7 +30,7 @@ def _encode(lin: np.ndarray) -> np.ndarray:
     return np.clip(np.round(s * 255.0), 0, 255).astype(np.uint8)
 
 
-def correction_lut(image: np.ndarray, background_rgb, dark_fraction: float = 0.55, low_pct: float = 2.0,
+def correction_lut(image: np.ndarray, background_rgb, dark_fraction: float = 0.25, low_pct: float = 2.0,
                    stride: int = 4, contrast: float | None = None) -> np.ndarray:
     """Per-channel 256-entry table (1×256×3 uint8) that undoes attenuation and veil, estimated from ``image``.
 
@@ -61,9 +62,41 @@ def contrast_pattern(pattern_rgb, background_rgb, contrast: float) -> tuple[int,
     return tuple(int(v) for v in np.clip(np.round(p), 0, 255))
 
 
-def correct(image: np.ndarray, background_rgb, dark_fraction: float = 0.55, contrast: float | None = None) -> np.ndarray:
+def correct(image: np.ndarray, background_rgb, dark_fraction: float = 0.25, contrast: float | None = None) -> np.ndarray:
     """Colour-corrected copy of an RGB uint8 image (see module docstring and ``correction_lut``)."""
     return cv2.LUT(image, correction_lut(image, background_rgb, dark_fraction, contrast=contrast))
+
+
+def flatten(image: np.ndarray, grid: tuple[int, int] = (8, 6)) -> np.ndarray:
+    """Divide out smooth illumination (vignetting, lamp hot spot): image · mean(L)/L, one gain for all channels.
+
+    L is the brightness (mean of R, G, B) averaged over a ``grid`` (columns, rows) of cells and
+    interpolated back. One gain per pixel for all three channels leaves hue and saturation as they
+    are, so a large coloured object cannot paint a colour halo around itself. The gain is applied in
+    8-bit fixed point (1/64 steps, at most 4×): two small resizes and one multiply.
+    """
+    h, w = image.shape[:2]
+    cells = cv2.resize(image, grid, interpolation=cv2.INTER_AREA).astype(np.float32).mean(axis=2)
+    gain = np.clip(np.round(64.0 * cells.mean() / np.maximum(cells, 1.0)), 0, 255).astype(np.uint8)
+    gain3 = np.ascontiguousarray(np.repeat(gain[:, :, None], 3, axis=2))
+    return cv2.multiply(image, cv2.resize(gain3, (w, h), interpolation=cv2.INTER_LINEAR), scale=1.0 / 64.0)
+
+
+def preprocess(image: np.ndarray, mode: str, background_rgb, dark_fraction: float = 0.25,
+               contrast: float = 1.5, flat_field: bool = True) -> np.ndarray:
+    """Apply a correction mode (none | restore | contrast) to an RGB uint8 image.
+
+    restore and contrast first flatten the illumination (``flatten``) when ``flat_field``.
+    """
+    if mode == "none":
+        return image
+    if flat_field:
+        image = flatten(image)
+    if mode == "restore":
+        return correct(image, background_rgb, dark_fraction)
+    if mode == "contrast":
+        return correct(image, background_rgb, dark_fraction, contrast=contrast)
+    raise ValueError(f"unknown correction {mode!r} (one of {', '.join(CORRECTIONS)})")
 
 
 def to_space(image: np.ndarray, space: str) -> np.ndarray:

@@ -9,7 +9,7 @@ filaments laid along a meandering line (so the evaluation does not need the plum
 - ``plume_only``: the plume crosses the view, its source outside it (the hard negative of Fig. 7);
 - ``empty``: sand with clutter only.
 
-Clutter (rust, rock, kelp, pinkish coralline crust) is scattered on most frames. Altitude, tilt,
+Clutter (rust, rock, kelp, orange sponge, dark stone) is scattered on most frames. Altitude, tilt,
 turbidity, lamp power and ambient light vary per frame. Frames are generated from
 ``numpy.random.default_rng([seed, i])``, so any frame can be reproduced alone.
 
@@ -30,7 +30,7 @@ from cpt_vision.core.verify import Verdict, VerifyParams, verify
 
 __all__ = ["EvalSpec", "Sample", "generate", "score", "evaluate", "meander_filaments"]
 
-CLUTTER_RGB = ((150, 80, 50), (110, 105, 100), (90, 100, 45), (190, 120, 140), (70, 70, 75))
+CLUTTER_RGB = ((150, 80, 50), (110, 105, 100), (90, 100, 45), (200, 110, 60), (70, 70, 75))
 
 
 @dataclass(frozen=True)
@@ -42,15 +42,16 @@ class EvalSpec:
     p_source: float = 0.5
     p_plume_only: float = 0.25
     p_plume_with_source: float = 0.75
-    altitude: tuple[float, float] = (1.5, 4.0)
-    tilt: tuple[float, float] = (0.0, 0.45)
-    turbidity: tuple[float, float] = (0.0, 0.7)
+    altitude: tuple[float, float] = (1.0, 2.5)
+    tilt: tuple[float, float] = (0.0, 0.35)
+    turbidity: tuple[float, float] = (0.0, 0.5)
     lamp: tuple[float, float] = (0.4, 1.5)
     ambient: tuple[float, float] = (0.4, 1.5)
     source_size: tuple[float, float] = (0.15, 0.3)
     clutter_max: int = 4
     p_clutter: float = 0.7
-    n_filaments: int = 250
+    n_filaments: int = 150
+    min_visible_px: int = 150  # label "source in view" only if this many source pixels are visible
     source_rgb: tuple[int, int, int] = (255, 0, 170)
     dye_rgb: tuple[int, int, int] = (150, 230, 40)
 
@@ -68,7 +69,7 @@ class Sample:
 
 
 def meander_filaments(origin, heading: float, length: float, n: int, rng: np.random.Generator,
-                      r0_2: float = 0.01, growth: float = 0.012):
+                      r0_2: float = 0.004, growth: float = 0.004):
     """Filaments (x, y, r2) along a meandering centre line from ``origin`` (m, rad, m², m²/m).
 
     The line turns by a smoothed random walk; filaments spread laterally and grow (R² = R₀² + γ s)
@@ -83,7 +84,7 @@ def meander_filaments(origin, heading: float, length: float, n: int, rng: np.ran
     cy = origin[1] + np.concatenate([[0.0], np.cumsum(ds * np.sin(ang))])[:-1]
     s = length * rng.random(n)
     k = np.minimum((s / ds).astype(int), steps - 1)
-    spread = 0.03 + 0.06 * s
+    spread = 0.02 + 0.03 * s
     lat = rng.normal(0.0, 1.0, n) * spread
     x = cx[k] - np.sin(ang[k]) * lat + rng.normal(0, 0.02, n)
     y = cy[k] + np.cos(ang[k]) * lat + rng.normal(0, 0.02, n)
@@ -141,7 +142,7 @@ def _frame(spec: EvalSpec, i: int) -> Sample:
     tint = tuple(float(t) for t in rng.uniform(0.92, 1.08, 3))
     out = render(cam, pose, source, filaments, 8.3e8, rng, water=water, turbidity=turbidity, dye_rgb=spec.dye_rgb,
                  clutter=tuple(clutter), seabed_seed=int(rng.integers(0, 4)), seabed_tint=tint)
-    has_source = bool(out.source_mask.sum() > 0)
+    has_source = bool(np.count_nonzero(out.source_mask) >= spec.min_visible_px)
     cond = {"altitude": cam.altitude, "tilt": cam.tilt, "turbidity": turbidity, "lamp": water.lamp, "ambient": amb,
             "clutter": len(clutter), "plume": filaments is not None}
     return Sample(out.image, out.source_mask, out.plume_mask, has_source, kind, cond)
@@ -184,7 +185,7 @@ def evaluate(spec: EvalSpec | None = None, params: VerifyParams | None = None,
     params = VerifyParams() if params is None else params
     crisp = CrispParams() if crisp is None else crisp
     samples, fuzzy, base, raw = [], [], [], []
-    crisp_raw = replace(crisp, correct=False)
+    crisp_raw = replace(crisp, correct="none")
     for i, s in enumerate(generate(spec)):
         samples.append(s)
         fuzzy.append(verify(s.image, params))

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from cpt_vision.core.colour import SPACES, correct, pattern_in_space, to_space
+from cpt_vision.core.colour import CORRECTIONS, SPACES, contrast_pattern, pattern_in_space, preprocess, to_space
 from cpt_vision.core.image import check_rgb
 
 __all__ = [
@@ -67,11 +67,13 @@ class Terms:
             raise ValueError(f"need 0 ≤ b0 < b1 ≤ b2 < b3, got {self}")
 
 
-# Per space, per channel. HSV: hue tight (the attenuation-robust cue once corrected), saturation and
-# value one-sided for saturated patterns and tolerant to lighting; RGB as in the paper.
+# Per space, per channel. HSV (after ``restore``): hue tight, saturation and value one-sided for a
+# saturated, bright pattern (|255 − S|, |255 − V|); value rejects dark clutter whose restored colour
+# over-saturates. Chosen by a grid search on the tuning set (evaluate, seed 1000), not the scored set.
+# RGB as in the paper (symmetric, untuned).
 DEFAULT_TERMS = {
     "rgb": (Terms(40, 80, 90, 140), Terms(40, 80, 90, 140), Terms(40, 80, 90, 140)),
-    "hsv": (Terms(12, 22, 26, 40), Terms(80, 130, 140, 185), Terms(150, 200, 210, 245)),
+    "hsv": (Terms(10, 22, 26, 40), Terms(115, 165, 170, 200), Terms(40, 85, 90, 120)),
     "lab": (Terms(90, 140, 150, 210), Terms(16, 32, 38, 60), Terms(16, 32, 38, 60)),
 }
 
@@ -84,20 +86,25 @@ class FuzzyParams:
     space: rgb | hsv | lab. terms: per-channel breakpoints (None: DEFAULT_TERMS[space]).
     medium_weight: cap of rule R2 in [0, 1]. defuzz: centroid | weighted. out_sets: (o0, o1), the
     Unmatched set is 1 below o0 and 0 above o1, Matched the mirror image. threshold: y for the mask.
-    correct: undo water colour first; background_rgb: seabed colour in air, sRGB; dark_fraction: the
-    seabed's low percentile as a fraction of its median (see ``colour.correction_lut``).
+    correct: ``none`` (match the raw image), ``restore`` (undo the water's colour first) or
+    ``contrast`` (restore, then match the colour *difference* from the seabed, 128 + g·(c − c_bg) with
+    g = contrast_gain: the veil cancels in a difference, so its hue stays put as range and turbidity
+    grow and only its saturation fades). background_rgb: seabed colour in air, sRGB; dark_fraction:
+    the seabed's low percentile as a fraction of its median (see ``colour.correction_lut``).
     """
 
     pattern_rgb: tuple[int, int, int] = (255, 0, 170)
     space: str = "hsv"
     terms: tuple[Terms, Terms, Terms] | None = None
-    medium_weight: float = 0.6
+    medium_weight: float = 0.3
     defuzz: str = "centroid"
     out_sets: tuple[float, float] = (0.3, 0.7)
     threshold: float = 0.5
-    correct: bool = True
+    correct: str = "restore"
+    contrast_gain: float = 1.5
     background_rgb: tuple[int, int, int] = (190, 174, 132)
-    dark_fraction: float = 0.55
+    dark_fraction: float = 0.25  # calibrated on the tuning seed of the evaluation (see evaluate)
+    flat_field: bool = True
 
     def __post_init__(self):
         if self.space not in SPACES:
@@ -108,6 +115,15 @@ class FuzzyParams:
             raise ValueError("medium_weight must be in [0, 1]")
         if not 0.0 <= self.out_sets[0] < self.out_sets[1] <= 1.0:
             raise ValueError("out_sets must satisfy 0 ≤ o0 < o1 ≤ 1")
+        if self.correct not in CORRECTIONS:
+            raise ValueError(f"correct must be one of {CORRECTIONS}, got {self.correct!r}")
+
+    @property
+    def matched_rgb(self) -> tuple[int, int, int]:
+        """The pattern as it appears in the image that is matched (after the correction mode)."""
+        if self.correct == "contrast":
+            return contrast_pattern(self.pattern_rgb, self.background_rgb, self.contrast_gain)
+        return tuple(self.pattern_rgb)
 
     @property
     def channel_terms(self) -> tuple[Terms, Terms, Terms]:
@@ -134,7 +150,7 @@ def _channel_distance(space: str, channel: int, pattern_value: int) -> np.ndarra
 @functools.lru_cache(maxsize=32)
 def membership_luts(params: FuzzyParams) -> np.ndarray:
     """Tables [channel, term (S, M, L), value] → round(255·μ), uint8, shape (3, 3, 256)."""
-    pattern = pattern_in_space(tuple(params.pattern_rgb), params.space)
+    pattern = pattern_in_space(params.matched_rgb, params.space)
     out = np.empty((3, 3, 256), np.uint8)
     for c, t in enumerate(params.channel_terms):
         mus = trapezoid_terms(_channel_distance(params.space, c, pattern[c]), t)
@@ -230,6 +246,11 @@ class Segmentation:
             return table[self.w_matched, self.w_unmatched]
         return table[self.w_matched[where], self.w_unmatched[where]]
 
+    def degree_in(self, region: tuple[slice, slice], where: np.ndarray) -> np.ndarray:
+        """y at the pixels ``where`` (bool, the region's shape) of the sub-image ``region``."""
+        table = defuzz_table(self.params.defuzz, tuple(self.params.out_sets))
+        return table[self.w_matched[region][where], self.w_unmatched[region][where]]
+
     def mask_at(self, threshold: float) -> np.ndarray:
         """Mask (uint8 0/255) of y ≥ ``threshold`` from the same weights, without forming y."""
         return _threshold_mask(self.w_matched, self.w_unmatched, self.params, threshold)
@@ -241,7 +262,11 @@ def _threshold_mask(w_m: np.ndarray, w_u: np.ndarray, params: FuzzyParams, thres
 
 
 def rule_weights(channels, luts: np.ndarray, medium_weight: float):
-    """Rules R1–R4 on three uint8 channel images → (w_Matched, w_Unmatched), uint8 (255 = 1)."""
+    """Rules R1–R4 on three uint8 channel images → (w_Matched, w_Unmatched), uint8 (255 = 1).
+
+    luts: ``membership_luts`` (3 channels × S, M, L × 256). One single-channel cv2.LUT per term and
+    channel: OpenCV's 3-channel LUT with distinct per-channel tables is about 3× slower here.
+    """
     s, m, lg = [], [], []
     for c in range(3):
         s.append(cv2.LUT(channels[c], luts[c, 0]))
@@ -261,7 +286,8 @@ def rule_weights(channels, luts: np.ndarray, medium_weight: float):
 def prepare(image: np.ndarray, params: FuzzyParams) -> np.ndarray:
     """Checked, optionally colour-corrected, converted image (H×W×3 uint8 in ``params.space``)."""
     check_rgb(image)
-    img = correct(image, params.background_rgb, params.dark_fraction) if params.correct else image
+    img = preprocess(image, params.correct, params.background_rgb, params.dark_fraction, params.contrast_gain,
+                     params.flat_field)
     return to_space(img, params.space)
 
 
@@ -272,7 +298,6 @@ def segment(image: np.ndarray, params: FuzzyParams = FuzzyParams(), prepared: np
     to share the conversion between patterns (e.g. source and plume).
     """
     conv = prepare(image, params) if prepared is None else prepared
-    channels = cv2.split(conv)
-    w_m, w_u = rule_weights(channels, membership_luts(params), params.medium_weight)
+    w_m, w_u = rule_weights(cv2.split(conv), membership_luts(params), params.medium_weight)
     mask = _threshold_mask(w_m, w_u, params, params.threshold)
     return Segmentation(w_matched=w_m, w_unmatched=w_u, mask=mask, params=params)

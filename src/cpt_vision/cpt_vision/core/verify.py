@@ -37,11 +37,11 @@ class VerifyParams:
     source: FuzzyParams = FuzzyParams()
     plume: FuzzyParams = DEFAULT_PLUME
     require_plume: bool = False
-    low_threshold: float = 0.3  # hysteresis floor on y; ≥ source.threshold disables growing
+    low_threshold: float = 0.4  # hysteresis floor on y; ≥ source.threshold disables growing
     open_px: int = 3
     close_px: int = 5
     min_area_px: int = 150
-    min_degree: float = 0.55
+    min_degree: float = 0.5
     speckle_px: int = 30  # components smaller than this are dropped from the output mask
     plume_gap_px: int = 15
     min_plume_area_px: int = 300
@@ -95,34 +95,52 @@ def clean_mask(mask: np.ndarray, open_px: int, close_px: int) -> np.ndarray:
     return mask
 
 
-def blob_verdict(strong: np.ndarray, weak: np.ndarray | None, degree_at: Callable[[np.ndarray], np.ndarray],
+def blob_verdict(strong: np.ndarray, weak: np.ndarray | None, degree_at: Callable[..., np.ndarray],
                  params: VerifyParams) -> Verdict:
     """Verdict from a strong mask (uint8 0/255), an optional weaker mask for hysteresis, and y at chosen pixels.
 
+    ``degree_at(region, where)`` returns y at the pixels ``where`` (bool) of the ``region`` (slices).
     Shared by the fuzzy verifier and the crisp baseline (whose degree is 1 on its mask).
     """
     n_px = strong.shape[0] * strong.shape[1]
     matched_fraction = cv2.countNonZero(strong) / n_px
     grow = weak if weak is not None else strong
     grow = clean_mask(grow, params.open_px, params.close_px)
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(grow, connectivity=8)
+    empty = Verdict(False, 0.0, matched_fraction, 0, (math.nan, math.nan), 0.0, np.zeros(strong.shape, np.uint8))
+    # label only inside the bounding box of what is left after cleaning (usually a small part of the frame)
+    bx, by, bw, bh = cv2.boundingRect(grow)
+    if bw == 0 or bh == 0:
+        return empty
+    roi = (slice(by, by + bh), slice(bx, bx + bw))
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(grow[roi], connectivity=8)
     areas = stats[:, cv2.CC_STAT_AREA].copy()
     areas[0] = 0
     if weak is not None and n > 1:
-        seeded = np.bincount(labels[strong > 0], minlength=n) > 0
+        pts = cv2.findNonZero(strong[roi])  # only the strong pixels, as (x, y)
+        seeded = np.zeros(n, bool)
+        if pts is not None:
+            pts = pts.reshape(-1, 2)
+            seeded[np.unique(labels[pts[:, 1], pts[:, 0]])] = True
         areas[~seeded] = 0
     keep = areas >= params.speckle_px
     keep[0] = False
-    out = np.zeros(strong.shape, np.uint8)
     if not keep.any():
-        return Verdict(False, 0.0, matched_fraction, 0, (math.nan, math.nan), 0.0, out)
-    lut = np.where(keep, 255, 0).astype(np.uint8)
-    out = lut[labels]
+        return empty
+    kept = np.flatnonzero(keep)
+    if kept.size <= 8:  # usual case: a compare per kept component beats a gather
+        local = cv2.compare(labels, int(kept[0]), cv2.CMP_EQ)
+        for j in kept[1:]:
+            local = cv2.bitwise_or(local, cv2.compare(labels, int(j), cv2.CMP_EQ))
+    else:
+        local = np.where(keep, 255, 0).astype(np.uint8)[labels]
+    out = empty.mask
+    out[roi] = local
     k = int(np.argmax(areas))
     x0, y0, w, h = (int(stats[k, i]) for i in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
-    blob = np.zeros(strong.shape, bool)
-    blob[y0:y0 + h, x0:x0 + w] = labels[y0:y0 + h, x0:x0 + w] == k
-    mean_degree = float(np.mean(degree_at(blob)))
+    blob_local = labels[y0:y0 + h, x0:x0 + w] == k
+    region = (slice(by + y0, by + y0 + h), slice(bx + x0, bx + x0 + w))
+    cents = cents + np.array([bx, by], dtype=np.float64)
+    mean_degree = float(np.mean(degree_at(region, blob_local)))
     area = int(areas[k])
     verified = area >= params.min_area_px and mean_degree >= params.min_degree
     confidence = mean_degree * min(1.0, area / (2.0 * params.min_area_px))
@@ -146,10 +164,10 @@ def verify(image_rgb: np.ndarray, params: VerifyParams = VerifyParams()) -> Verd
     prepared = prepare(image_rgb, params.source)
     seg = segment(image_rgb, params.source, prepared=prepared)
     weak = seg.mask_at(params.low_threshold) if params.low_threshold < params.source.threshold else None
-    verdict = blob_verdict(seg.mask, weak, seg.degree, params)
+    verdict = blob_verdict(seg.mask, weak, seg.degree_in, params)
     if params.require_plume:
-        same = (params.plume.space, params.plume.correct, params.plume.background_rgb, params.plume.dark_fraction) == (
-            params.source.space, params.source.correct, params.source.background_rgb, params.source.dark_fraction)
+        keys = ("space", "correct", "contrast_gain", "background_rgb", "dark_fraction", "flat_field")
+        same = all(getattr(params.plume, k) == getattr(params.source, k) for k in keys)
         pseg = segment(image_rgb, params.plume, prepared=prepared if same else None)
         plume_mask = clean_mask(pseg.mask, params.open_px, params.close_px)
         touches = verdict.blob_area_px > 0 and _plume_touches(plume_mask, verdict.mask, params)

@@ -1,0 +1,78 @@
+import math
+
+import numpy as np
+import pytest
+
+from cpt_vision.core.baseline import crisp_verify
+from cpt_vision.core.evaluate import EvalSpec, evaluate
+from cpt_vision.core.image import ImageError, check_rgb
+from cpt_vision.core.verify import VerifyParams, verify
+
+
+def test_verdict_true_on_a_rendered_frame_with_the_source(frame_with_source):
+    v = verify(frame_with_source.image)
+    assert v.verified
+    assert 0.3 < v.confidence <= 1.0
+    gt = frame_with_source.source_mask
+    iou = np.count_nonzero((v.mask > 0) & gt) / np.count_nonzero((v.mask > 0) | gt)
+    assert iou > 0.8
+    vs, us = np.nonzero(gt)
+    assert v.blob_centroid == pytest.approx((us.mean(), vs.mean()), abs=5.0)
+
+
+def test_verdict_false_without_the_source(frame_empty):
+    v = verify(frame_empty.image)
+    assert not v.verified
+    assert v.confidence < 0.3
+
+
+def test_verdict_false_with_the_plume_only(frame_plume_only):
+    assert frame_plume_only.plume_mask.sum() > 5000  # the dye really is in view
+    v = verify(frame_plume_only.image)
+    assert not v.verified
+
+
+def test_require_plume_needs_dye_touching_the_source(frame_with_source, frame_empty):
+    p = VerifyParams(require_plume=True)
+    v = verify(frame_with_source.image, p)
+    assert v.plume_touches and v.verified
+    assert v.plume_mask is not None and v.plume_mask.any()
+    assert not verify(frame_empty.image, p).verified
+
+
+def test_as_dict_is_json_ready(frame_empty):
+    d = verify(frame_empty.image).as_dict()
+    assert set(d) >= {"verified", "confidence", "matched_fraction", "blob_area_px", "blob_u", "blob_v"}
+    assert d["blob_u"] is None or not math.isnan(d["blob_u"])
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((10, 10, 3), np.float32),
+        np.zeros((10, 10), np.uint8),
+        np.zeros((10, 10, 4), np.uint8),
+        np.zeros((0, 10, 3), np.uint8),
+        np.zeros((10, 20, 3), np.uint8)[:, ::2],
+        [[1, 2, 3]],
+    ],
+    ids=["float", "mono", "rgba", "empty", "strided", "list"],
+)
+def test_bad_images_raise_a_clear_image_error(bad):
+    with pytest.raises(ImageError):
+        verify(bad)
+    with pytest.raises(ValueError):  # ImageError is a ValueError for callers that catch that
+        check_rgb(bad)
+
+
+def test_crisp_baseline_runs_on_the_same_frames(frame_with_source, frame_empty):
+    assert crisp_verify(frame_with_source.image).verified
+    assert not crisp_verify(frame_empty.image).verified
+
+
+def test_small_evaluation_fuzzy_beats_the_crisp_baseline():
+    r = evaluate(EvalSpec(n=40, seed=3))
+    assert r["n"] == 40 and r["n_source"] > 10
+    assert r["accuracy"] >= 0.9
+    assert r["accuracy"] + r["iou"] > r["baseline_accuracy"] + r["baseline_iou"]
+    assert r["iou"] > r["baseline_raw_iou"]
