@@ -33,11 +33,31 @@ def test_cpt_verify_bad_pattern_is_a_user_error(tmp_path, capsys, frame_empty):
     assert main(["verify", str(png), "--pattern", "300,0,0"]) == 2
 
 
-def test_cpt_verify_bag_says_bag_reading_is_not_there_yet(tmp_path, capsys):
+def test_cpt_verify_bag_verifies_each_image_and_warns_on_a_bad_one(tmp_path, capsys, frame_with_source, frame_empty):
+    from sensor_msgs.msg import Image
+
+    from cpt_bringup.bag.writer import BagWriter
+
+    def msg(rgb, encoding="rgb8"):
+        h, w, _ = rgb.shape
+        return Image(height=h, width=w, encoding=encoding, step=3 * w, data=rgb.tobytes())
+
+    bag = tmp_path / "cam.mcap"
+    with BagWriter(bag) as wr:
+        wr.write_message("/camera/image_raw", msg(frame_with_source.image), 1_000_000_000)
+        wr.write_message("/camera/image_raw", msg(frame_empty.image[..., ::-1].copy(), "bgr8"), 2_000_000_000)
+        wr.write_message("/camera/image_raw", msg(frame_empty.image, "32FC1"), 3_000_000_000)
+    assert main(["verify", str(bag), "--json"]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [x.get("verified") for x in lines[:2]] == [True, False]
+    assert "unsupported image encoding" in lines[2]["warning"]
+
+
+def test_cpt_verify_unreadable_bag_is_a_user_error(tmp_path, capsys):
     bag = tmp_path / "x.mcap"
-    bag.write_bytes(b"")
+    bag.write_bytes(b"not a bag")
     assert main(["verify", str(bag)]) == 2
-    assert "bag issue" in capsys.readouterr().err
+    assert "MCAP" in capsys.readouterr().err
 
 
 def test_cpt_verify_eval_json_has_the_fixed_keys(capsys):

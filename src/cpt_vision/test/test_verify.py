@@ -76,3 +76,18 @@ def test_small_evaluation_fuzzy_beats_the_crisp_baseline():
     assert r["accuracy"] >= 0.9
     assert r["accuracy"] + r["iou"] > r["baseline_accuracy"] + r["baseline_iou"]
     assert r["iou"] > r["baseline_raw_iou"]
+
+
+def test_image_buffer_conversion_handles_encodings_and_rejects_bad_ones(frame_empty):
+    from cpt_vision.core.image import rgb_from_buffer
+
+    rgb = frame_empty.image
+    h, w, _ = rgb.shape
+    np.testing.assert_array_equal(rgb_from_buffer(rgb.tobytes(), h, w, "rgb8", 3 * w), rgb)
+    np.testing.assert_array_equal(rgb_from_buffer(rgb[..., ::-1].tobytes(), h, w, "bgr8", 3 * w), rgb)
+    padded = np.zeros((h, 3 * w + 4), np.uint8)
+    padded[:, : 3 * w] = rgb.reshape(h, -1)
+    np.testing.assert_array_equal(rgb_from_buffer(padded.tobytes(), h, w, "rgb8", 3 * w + 4), rgb)
+    for args in [(b"", 0, 0, "rgb8", 0), (rgb.tobytes()[:100], h, w, "rgb8", 3 * w), (rgb.tobytes(), h, w, "16UC1", 2 * w)]:
+        with pytest.raises(ImageError):
+            rgb_from_buffer(*args)

@@ -17,12 +17,13 @@ HELP = "fuzzy colour Source-Verification of an image (or --eval: score it on a g
 DESCRIPTION = (
     "cpt verify IMAGE: segments the source pattern colour with fuzzy reasoning (Li et al. Sec. V) and "
     "prints the verdict (verified, confidence, matched_fraction, blob fields); --mask writes the mask PNG. "
+    "cpt verify BAG.mcap: the same for every sensor_msgs/Image on --topic (one JSON line per frame with --json). "
     "cpt verify --eval: renders a labelled set (source / plume-only / empty, varied range, turbidity, "
     "lighting) with the cpt_sim camera model and scores the fuzzy verdict and a crisp HSV inRange "
     "baseline: accuracy, precision, recall, mask IoU."
 )
 
-BAG_SUFFIXES = (".mcap", ".db3")
+BAG_SUFFIXES = (".mcap",)
 
 
 def add_arguments(p):
@@ -32,6 +33,7 @@ def add_arguments(p):
     p.add_argument("--no-correct", action="store_true", help="match the raw colours (no underwater colour restoration)")
     p.add_argument("--require-plume", action="store_true", help="also require a dye plume touching the source blob")
     p.add_argument("--mask", metavar="OUT.png", help="write the source mask (mono8, 0/255)")
+    p.add_argument("--topic", default="/camera/image_raw", help="image topic in a bag (default /camera/image_raw)")
     p.add_argument("--eval", action="store_true", help="score on a generated labelled set instead of an input")
     p.add_argument("--n", type=int, default=300, help="frames in the --eval set (default 300)")
     p.add_argument("--seed", type=int, default=0, help="seed of the --eval set (default 0)")
@@ -78,21 +80,56 @@ def read_image(path: Path) -> np.ndarray:
     return np.ascontiguousarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
 
 
-def bag_frames(path: Path) -> Iterator[np.ndarray]:
-    """RGB frames of /camera/image_raw in a bag. Bag reading arrives with the bag issue."""
-    raise CptError("reading bags arrives with the bag issue; give an image file for now")
+def bag_frames(path: Path, topic: str) -> Iterator[tuple[float, np.ndarray | Exception]]:
+    """(log time s, RGB frame) of the sensor_msgs/Image messages on ``topic``; a bad message gives its ImageError."""
+    from cpt_bringup.bag.errors import BagError
+    from cpt_bringup.bag.reader import BagReader
+    from cpt_vision.core.image import ImageError, rgb_from_buffer
+
+    try:
+        reader = BagReader(path)
+    except BagError as exc:
+        raise CptError(str(exc)) from None
+    if topic not in reader.topics:
+        raise CptError(f"{path}: no topic {topic} (topics: {', '.join(sorted(reader.topics)) or 'none'})")
+    for bm, msg in reader.deserialized([topic]):
+        try:
+            frame = rgb_from_buffer(msg.data, msg.height, msg.width, msg.encoding, msg.step)
+        except ImageError as exc:
+            frame = exc
+        yield bm.log_time / 1e9, frame
 
 
-def verify_frames(frames: Iterable[np.ndarray], params) -> Iterator[dict]:
-    """Verdict dicts of a stream of RGB frames; a bad frame yields a warning entry instead of stopping."""
+def verify_frames(frames: Iterable[tuple[float, np.ndarray | Exception]], params) -> Iterator[dict]:
+    """Verdict dicts of a stream of (time s, RGB frame); a bad frame yields a warning entry instead of stopping."""
     from cpt_vision.core.image import ImageError
     from cpt_vision.core.verify import verify
 
-    for i, frame in enumerate(frames):
+    for i, (t, frame) in enumerate(frames):
         try:
-            yield {"frame": i, **verify(frame, params).as_dict()}
+            if isinstance(frame, Exception):
+                raise frame
+            yield {"frame": i, "t": round(t, 6), **verify(frame, params).as_dict()}
         except ImageError as exc:
-            yield {"frame": i, "warning": str(exc)}
+            yield {"frame": i, "t": round(t, 6), "warning": str(exc)}
+
+
+def _run_bag(args) -> int:
+    results = []
+    for r in verify_frames(bag_frames(Path(args.input), args.topic), _params(args)):
+        results.append(r)
+        if args.json:
+            print(json.dumps(r))
+        elif "warning" in r:
+            print(f"  frame {r['frame']} (t {r['t']:.3f} s): warning: {r['warning']}", file=sys.stderr)
+    good = [r for r in results if "warning" not in r]
+    if not args.json:
+        n_ver = sum(r["verified"] for r in good)
+        best = max(good, key=lambda r: r["confidence"], default=None)
+        print(f"{args.input}: {len(results)} frames on {args.topic}, {n_ver} verified, "
+              f"{len(results) - len(good)} unreadable"
+              + (f"; best confidence {best['confidence']:.3f} at t {best['t']:.3f} s" if best else ""))
+    return 0
 
 
 def _run_image(args) -> int:
@@ -147,9 +184,6 @@ def run(args) -> int:
     if not args.input:
         raise CptError("give an IMAGE (or a bag), or --eval")
     path = Path(args.input)
-    if path.suffix.lower() in BAG_SUFFIXES or path.is_dir():
-        results = verify_frames(bag_frames(path), _params(args))
-        for r in results:
-            print(json.dumps(r))
-        return 0
+    if path.suffix.lower() in BAG_SUFFIXES:
+        return _run_bag(args)
     return _run_image(args)
