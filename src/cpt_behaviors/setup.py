@@ -19,6 +19,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'cpt_find_plume_node = cpt_behaviors.nodes.find_plume_node:main',
+            'cpt_maintain_plume_node = cpt_behaviors.nodes.maintain_plume_node:main',
+            'cpt_reacquire_plume_node = cpt_behaviors.nodes.reacquire_plume_node:main',
+            'cpt_arbiter_node = cpt_behaviors.nodes.arbiter_node:main',
         ],
     },
 )

@@ -19,6 +19,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'cpt_declare_source_node = cpt_declare.nodes.declare_source_node:main',
         ],
     },
 )

@@ -19,6 +19,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'cpt_sim_node = cpt_sim.nodes.sim_node:main',
         ],
     },
 )

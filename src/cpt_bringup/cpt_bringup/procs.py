@@ -37,6 +37,29 @@ def stop(proc: subprocess.Popen, deadlines: tuple[float, float] = (3.0, 2.0)) ->
     return proc.wait()
 
 
+def stop_all(children: list[subprocess.Popen], deadlines: tuple[float, float] = (5.0, 3.0)) -> list[int]:
+    """Stop many children at once: SIGINT to all, wait; SIGTERM to the rest, wait; SIGKILL the rest.
+
+    One signal of each kind only: a second SIGINT would interrupt a node's clean shutdown.
+    """
+    import time
+
+    for sig, wait in ((signal.SIGINT, deadlines[0]), (signal.SIGTERM, deadlines[1])):
+        alive = [p for p in children if p.poll() is None]
+        for p in alive:
+            try:
+                p.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        end = time.monotonic() + wait
+        while time.monotonic() < end and any(p.poll() is None for p in alive):
+            time.sleep(0.02)
+    for p in children:
+        if p.poll() is None:
+            p.kill()
+    return [p.wait() for p in children]
+
+
 def ros_env(domain: int | None = None) -> dict[str, str]:
     """Environment for a child node: host-local discovery unless the user chose otherwise."""
     env = dict(os.environ)

@@ -7,6 +7,7 @@ the graph launcher (which writes the same values into each node's params file).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.find_plume import FindPlumeParams
@@ -76,3 +77,26 @@ def scoring_params(s: dict) -> ScoringParams:
     t_max = float(s["t_max"])
     return ScoringParams(source=_pair(s["source"]), success_radius=s["mission"]["success_radius"], t_max=t_max,
                          t_hard=2.0 * t_max, flow_mean=_pair(s["flow"]["mean"]))
+
+
+def flatten(instance, prefix: str = "") -> dict:
+    """A params dataclass as nested ROS-parameter dicts (the mirror of the nodes' declare_dataclass).
+
+    None and non-finite values are left out (the node then keeps the dataclass default, which must
+    be the same value); tuples become lists of floats.
+    """
+    out: dict = {}
+    for f in dataclasses.fields(instance):
+        v = getattr(instance, f.name)
+        if dataclasses.is_dataclass(v):
+            out[f.name] = flatten(v)
+            continue
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            default = f.default if f.default is not dataclasses.MISSING else None
+            if not (v is default or (isinstance(v, float) and isinstance(default, float) and v == default)):
+                raise ValueError(f"{prefix}{f.name}={v!r} cannot be passed as a ROS parameter")
+            continue
+        if isinstance(v, tuple):
+            v = [float(x) for x in v]
+        out[f.name] = v
+    return out
