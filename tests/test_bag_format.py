@@ -216,3 +216,11 @@ def test_bag_info_prints_topics_counts_and_duration(tmp_path, capsys):
 def test_writer_rejects_a_type_without_definition(tmp_path):
     with BagWriter(tmp_path / "b.mcap") as w, pytest.raises(BagError, match="alien_msgs"):
         w.add_topic("/x", "alien_msgs/msg/Thing")
+
+
+def test_bench_bag_reads_back_every_synthetic_message(tmp_path):
+    from cpt_bringup.bench.bag import measure_record_overhead, read_all, write_synthetic_bag
+
+    n = write_synthetic_bag(tmp_path / "b.mcap", 3000)
+    assert n == 3000 and read_all(tmp_path / "b.mcap") == 3000
+    assert measure_record_overhead(lambda record: 1.1 if record else 1.0) == pytest.approx(0.1)

@@ -7,9 +7,12 @@ import signal
 import sys
 import time
 
+import pytest
+
 from cpt_bringup import procs
 from cpt_bringup.bag import BagReader, BagWriter
 from cpt_bringup.bag import qos as bag_qos
+from cpt_bringup.bag.offline import scenario_of
 
 PUBLISHER = """
 import rclpy
@@ -36,12 +39,12 @@ except BaseException:
 """
 
 
-def _record(spawn, tmp_path, wait_s: float):
+def _record(spawn, tmp_path, wait_s: float, *extra: str):
     bag = tmp_path / "live.mcap"
     spawn([sys.executable, "-c", PUBLISHER])
     log = open(tmp_path / "record.log", "w+")  # noqa: SIM115 - read back below
     rec = spawn([procs.executable("cpt"), "record", str(bag), "/cpt_test/seq", "/cpt_test/latched", "--wall-time",
-                 "--discovery-period", "0.2"], stdout=log, stderr=log)
+                 "--discovery-period", "0.2", *extra], stdout=log, stderr=log)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 20:
         log.seek(0)
@@ -57,14 +60,13 @@ def _record(spawn, tmp_path, wait_s: float):
 
 
 def _counters(reader: BagReader) -> list[int]:
-    from rclpy.serialization import deserialize_message  # noqa: F401 - reader.deserialized uses it
-
     return [int(m.point.x) for _, m in reader.deserialized(["/cpt_test/seq"])]
 
 
-def test_record_closes_the_bag_with_statistics_on_sigint(spawn, tmp_path):
-    bag, rec, log = _record(spawn, tmp_path, 1.5)
-    rec.send_signal(signal.SIGINT)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_record_closes_the_bag_with_statistics_on_sigint_or_sigterm(spawn, tmp_path, sig):
+    bag, rec, log = _record(spawn, tmp_path, 1.5, "--scenario", "paper", "--set", "declare.eps_t=4.0")
+    rec.send_signal(sig)
     assert rec.wait(timeout=10) == 0
     r = BagReader(bag)
     assert r.recovery is None and r.has_summary
@@ -75,6 +77,7 @@ def test_record_closes_the_bag_with_statistics_on_sigint(spawn, tmp_path):
     assert r.topics["/cpt_test/latched"].offered_qos_profiles[0]["durability"] == "transient_local"
     assert r.topics["/cpt_test/seq"].offered_qos_profiles[0]["reliability"] == "reliable"
     assert r.topics["/cpt_test/seq"].type_hash.startswith("RIHS01_")
+    assert scenario_of(r)["declare"]["eps_t"] == 4.0  # the scenario travels with the bag
 
 
 def test_kill_9_of_the_recorder_loses_at_most_the_last_second(spawn, tmp_path):
