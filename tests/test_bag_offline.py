@@ -48,7 +48,9 @@ def write_mission(path, eps_t_recorded: float = 6.0, scenario_sets: list[str] | 
             m.header.frame_id = "map"
             m.header.stamp.sec, m.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
             m.point.x, m.point.y = x, y
-            w.write_message("/cpt/lcdp", m, int((t + 0.5) * 1e9))
+            m.emitted.sec, m.emitted.nanosec = divmod(int(round((t + 0.5) * 1e9)), 10**9)
+            m.flow.x, m.flow.y = 2.0, 0.1
+            w.write_message("/cpt/lcdp", m, int((t + 0.5) * 1e9) + 3_000_000)
             if dec is not None and abs(t + 0.5 - dec.t) < 1e-9:
                 p = PointStamped()
                 p.header.frame_id = "map"
@@ -64,7 +66,13 @@ def test_unchanged_parameters_reproduce_the_recorded_declaration_exactly(tmp_pat
     out = json.loads(capsys.readouterr().out)
     assert out["declared"] == [dec.x, dec.y] and out["matches_recorded"] is True
     assert out["method"] == "siz_t" and out["lcdp_count"] == len(_lcdp_points())
-    assert out["t_declare_s"] == dec.t and out["scenario"] == "paper"
+    assert out["t_declare_s"] == dec.t and out["scenario"] == "paper"  # the emitted tick, not log_time
+
+
+def test_up_flow_methods_use_the_flow_carried_by_each_lcdp(tmp_path):
+    write_mission(tmp_path / "m.mcap")
+    r = declare_offline(tmp_path / "m.mcap", ["declare.method=joe2005"])
+    assert r.method == "joe2005" and r.declared is not None  # joe2005 refuses LCDPs without a flow
 
 
 def test_changed_eps_t_changes_the_declaration(tmp_path, capsys):

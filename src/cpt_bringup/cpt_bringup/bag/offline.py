@@ -82,7 +82,8 @@ def _fill(cls, values: dict, **extra):
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    # the same ns → s conversion as the nodes (cpt_behaviors.core.wire), so times match bit for bit
+    return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e9
 
 
 class _Series:
@@ -107,20 +108,34 @@ def _current_series(reader: BagReader) -> _Series:
 
 
 def _lcdps_recorded(reader: BagReader):
-    """(t of receipt, Lcdp) from /cpt/lcdp, flow filled from /sensors/current at T_last when recorded."""
+    """(declaration time, Lcdp) from /cpt/lcdp, as cpt_declare_source_node applies them.
+
+    The message's ``flow`` and ``emitted`` (the tick Maintain-Plume emitted it; 0 → T_last) are used
+    when present; a bag of an older Lcdp without them gets the flow from /sensors/current at T_last
+    and the time of receipt (log_time).
+    """
     from cpt_behaviors.core.types import Lcdp
 
-    current = _current_series(reader)
+    current = None
     out = []
     for bm, m in reader.deserialized([LCDP_TOPIC]):
-        t_last = _stamp(m)
-        flow = current.at(t_last) or (math.nan, math.nan)
-        out.append((bm.log_time / 1e9, Lcdp(t_last, m.point.x, m.point.y, *flow)))
+        t_last_ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        t_last = t_last_ns / 1e9
+        if hasattr(m, "flow") and hasattr(m, "emitted"):
+            flow = (float(m.flow.x), float(m.flow.y))
+            emitted_ns = m.emitted.sec * 1_000_000_000 + m.emitted.nanosec or t_last_ns
+        else:
+            current = current or _current_series(reader)
+            flow = current.at(t_last) or (math.nan, math.nan)
+            emitted_ns = bm.log_time
+        out.append((emitted_ns / 1e9, Lcdp(t_last, float(m.point.x), float(m.point.y), *flow)))
     return out
 
 
 def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    from cpt_behaviors.core.wire import yaw_from_quaternion
+
+    return yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
 
 def _lcdps_from_sensors(reader: BagReader, scenario: dict):
@@ -145,7 +160,7 @@ def _lcdps_from_sensors(reader: BagReader, scenario: dict):
             continue
         core.step(Sensing(t, pose[0], pose[1], pose[2], flow[0], flow[1], float(c)))
         while (lc := core.pop_lcdp()) is not None:
-            out.append((t, lc))
+            out.append((t, lc))  # emitted at this tick, as /cpt/lcdp's ``emitted``
     return out
 
 
