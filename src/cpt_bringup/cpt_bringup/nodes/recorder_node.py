@@ -37,6 +37,16 @@ class RecorderNode(Node):
         compression = param("compression", "zstd", "Chunk compression: zstd | lz4 | none.")
         depth = param("depth", 100, "Subscription history depth (messages).")
         scenario_yaml = param("scenario_yaml", "", "Scenario YAML stored as MCAP metadata 'cpt_scenario'.")
+        scenario_file = param("scenario_file", "", "Scenario name or file stored as 'cpt_scenario' (if no scenario_yaml).")
+        if scenario_file and not scenario_yaml:
+            import yaml
+
+            from cpt_bringup.core.scenario import ScenarioError, load_scenario
+
+            try:
+                scenario_yaml = yaml.safe_dump(load_scenario(scenario_file), sort_keys=False)
+            except ScenarioError as exc:
+                raise SystemExit(f"cpt_recorder_node: error: {exc}") from None
 
         topics = [t for t in topics if t] or None
         self.writer = BagWriter(path, chunk_size=int(chunk_size), chunk_interval=float(chunk_interval),
