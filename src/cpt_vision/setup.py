@@ -19,6 +19,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'cpt_source_verification_node = cpt_vision.nodes.source_verification_node:main',
         ],
     },
 )

@@ -69,3 +69,42 @@ def test_camera_info_has_k_d_p_and_size():
     assert info["width"] == 640 and info["height"] == 480
     assert len(info["K"]) == 9 and len(info["P"]) == 12 and len(info["D"]) == 5
     assert info["K"][0] == 500.0 and info["K"][2] == 319.5
+
+
+def test_in_view_agrees_with_the_rays_of_the_pixels():
+    from cpt_sim.core.camera import in_view
+
+    p = CameraParams(altitude=2.0, tilt=0.3)
+    pose = (1.0, 2.0, 0.7)
+    X, Y, _, _ = ground_points(p, pose)
+    for v, u in [(0, 0), (100, 500), (479, 639), (240, 320)]:
+        assert in_view(p, pose, (X[v, u], Y[v, u]))
+    assert not in_view(p, pose, (X[0, 0], Y[0, 0]), margin_px=2.0)
+    assert not in_view(p, pose, (1.0 - 5.0 * np.cos(0.7), 2.0 - 5.0 * np.sin(0.7)))  # 5 m behind
+
+
+def test_render_view_shows_the_worlds_source_and_plume_from_the_vehicle_pose():
+    from dataclasses import replace
+
+    from cpt_sim.core.camera import CameraScene, camera_pose, in_view, render_view
+    from cpt_sim.core.params import WorldParams
+    from cpt_sim.core.world import World
+
+    wp = WorldParams()
+    sx, sy = wp.plume.source
+    w = World(replace(wp, start=(sx + 0.5, sy), spin_up_s=5.0), np.random.default_rng(1))
+    w.spin_up()
+    cam = CameraParams(altitude=2.0)
+    assert in_view(cam, camera_pose(w.vehicle_state()), (sx, sy))
+    out = render_view(w, cam, CameraScene(), np.random.default_rng(0))
+    assert out.image.shape == (480, 640, 3) and out.source_mask.sum() > 1000
+    vs, us = np.nonzero(out.source_mask)
+    assert abs(us.mean() - 319.5) < 10 and vs.mean() > 240  # behind the vehicle: lower half (dye hides a part)
+    assert out.plume_mask.sum() > 0  # the filaments released at the source
+    again = render_view(w, cam, CameraScene(), np.random.default_rng(0))
+    np.testing.assert_array_equal(out.image, again.image)
+    hidden = render_view(w, cam, CameraScene(source_visible=False), np.random.default_rng(0))
+    assert not hidden.source_mask.any()
+    # a camera mounted 1 m forward sees the source 1 m further back
+    fwd = render_view(w, cam, CameraScene(mount_forward=1.0), np.random.default_rng(0))
+    assert not fwd.source_mask.any()

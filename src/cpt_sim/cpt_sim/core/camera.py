@@ -36,7 +36,11 @@ __all__ = [
     "WaterParams",
     "SceneObject",
     "Rendered",
+    "CameraScene",
     "render",
+    "render_view",
+    "camera_pose",
+    "in_view",
     "camera_info",
     "ground_points",
     "dye_column",
@@ -354,3 +358,82 @@ def render(
     source_mask = src_geom & (alpha < 0.5)
     plume_mask = (alpha >= plume_alpha) & ~source_mask
     return Rendered(image=image, source_mask=source_mask, plume_mask=plume_mask, dye_alpha=alpha, range_m=rng_m)
+
+
+@dataclass(frozen=True)
+class CameraScene:
+    """What the simulated camera sees besides the plume: the source object, water, seabed, clutter.
+
+    Attributes
+    ----------
+    source_rgb : colour of the source object in air, sRGB 8-bit (the verifier's pattern colour).
+    source_size : radius (disc) or half side (square) of the source object, m.
+    source_shape : disc | square.
+    source_visible : False renders the seabed without the object (a negative control).
+    dye_rgb : colour of the dye in air, sRGB 8-bit.
+    turbidity : >= 0; 0 = clear coastal water, 1 = murky.
+    mount_forward, mount_left : camera position on the vehicle, m, body frame (x forward, y left).
+    seabed_seed : which of the periodic sand tiles.
+    clutter : other objects on the seabed (map frame).
+    """
+
+    source_rgb: tuple[int, int, int] = DEFAULT_SOURCE_RGB
+    source_size: float = 0.25
+    source_shape: str = "disc"
+    source_visible: bool = True
+    dye_rgb: tuple[int, int, int] = DEFAULT_DYE_RGB
+    turbidity: float = 0.2
+    mount_forward: float = 0.0
+    mount_left: float = 0.0
+    seabed_seed: int = 0
+    water: WaterParams = WaterParams()
+    clutter: tuple[SceneObject, ...] = ()
+
+
+def camera_pose(vehicle_pose, scene: CameraScene = CameraScene()) -> tuple[float, float, float]:
+    """Camera (x, y, yaw) in the map frame from the vehicle's (x, y, yaw, ...) and the mounting offset."""
+    x, y, yaw = (float(v) for v in tuple(vehicle_pose)[:3])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (x + c * scene.mount_forward - s * scene.mount_left, y + s * scene.mount_forward + c * scene.mount_left, yaw)
+
+
+def in_view(params: CameraParams, pose, point, margin_px: float = 0.0) -> bool:
+    """Whether the seabed point (x, y) (map frame, m) projects inside the image of a camera at ``pose``.
+
+    ``margin_px`` > 0 demands that much room to the image border (e.g. the source radius in pixels).
+    """
+    x, y, yaw = pose
+    dx, dy = float(point[0]) - x, float(point[1]) - y
+    c, s = math.cos(yaw), math.sin(yaw)
+    fwd, left = c * dx + s * dy, -s * dx + c * dy
+    st, ct = math.sin(params.tilt), math.cos(params.tilt)
+    # camera frame of _rays: x_c = −left, y_c = −(forward·cos t + up·sin t)... with the point at z = −altitude
+    h = params.altitude
+    xc = -left
+    yc = -ct * fwd + st * h
+    zc = st * fwd + ct * h
+    if zc <= 1e-6 or math.hypot(math.hypot(fwd, left), h) > params.max_range:
+        return False
+    u = params.cx + params.fx * xc / zc
+    v = params.cy + params.fy * yc / zc
+    return (margin_px - 0.5 <= u <= params.width - 0.5 - margin_px) and (margin_px - 0.5 <= v <= params.height - 0.5 - margin_px)
+
+
+def render_view(world, params: CameraParams = CameraParams(), scene: CameraScene = CameraScene(),
+                rng: np.random.Generator | None = None) -> Rendered:
+    """Render what the vehicle's camera sees now in a ``cpt_sim.core.world.World``.
+
+    Uses the world's true vehicle pose (``world.vehicle_state()``, plus the scene's mounting
+    offset), its live filaments (``world.filaments()``, release ``world.params.plume.q``) and the
+    true source position (``world.params.plume.source``) for the source object. ``rng`` drives
+    only the sensor noise (pass the simulator's camera stream; None = a fixed generator).
+    """
+    pose = camera_pose(world.vehicle_state(), scene)
+    plume = world.params.plume
+    sx, sy = (float(v) for v in plume.source)
+    source = SceneObject(sx, sy, scene.source_size, tuple(scene.source_rgb), scene.source_shape) if scene.source_visible else None
+    fx, fy, fr2 = world.filaments()
+    filaments = (np.array(fx, copy=True), np.array(fy, copy=True), np.array(fr2, copy=True))
+    return render(params, pose, source, filaments, float(plume.q), rng, water=scene.water,
+                  turbidity=scene.turbidity, dye_rgb=scene.dye_rgb, clutter=tuple(scene.clutter),
+                  seabed_seed=scene.seabed_seed)

@@ -46,7 +46,10 @@ def rgb_from_buffer(data, height: int, width: int, encoding: str, step: int | No
     step = width * ch if not step else int(step)
     if step < width * ch:
         raise ImageError(f"row step {step} B is shorter than {width} px × {ch} B")
-    buf = np.frombuffer(bytes(data), np.uint8)
+    try:  # bytes, array.array('B') (rclpy's uint8[]), memoryview: no copy
+        buf = np.frombuffer(data, np.uint8)
+    except (TypeError, ValueError):
+        buf = np.frombuffer(bytes(data), np.uint8)
     if buf.size < step * height:
         raise ImageError(f"image data has {buf.size} B, {step * height} B needed for {width}×{height} {encoding}")
     rows = buf[: step * height].reshape(height, step)[:, : width * ch].reshape(height, width, ch)

@@ -1,0 +1,136 @@
+"""cpt_source_verification_node in its own process: verdicts and masks for rendered frames, bad frames survived."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from cpt_sim.core.camera import CameraParams, SceneObject, camera_info, render
+
+CAM = CameraParams(altitude=2.0, tilt=0.2)
+POSE = (0.0, 0.0, 0.3)
+SOURCE = SceneObject(0.6 * math.cos(0.3), 0.6 * math.sin(0.3), 0.22, (255, 0, 170))
+
+
+@pytest.fixture(scope="module")
+def frames():
+    with_source = render(CAM, POSE, SOURCE, None, 8.3e8, np.random.default_rng(1), turbidity=0.2)
+    without = render(CAM, POSE, None, None, 8.3e8, np.random.default_rng(3), turbidity=0.2)
+    return with_source, without
+
+
+class Harness:
+    """A test-side node: publishes frames reliably, collects verdicts and masks."""
+
+    def __init__(self, ctx):
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from sensor_msgs.msg import Image
+
+        from cpt_behaviors.nodes.common import RELIABLE
+        from cpt_interfaces.msg import SourceVerification
+
+        self.node = Node("verification_test", context=ctx)
+        self.pub = self.node.create_publisher(Image, "/camera/image_raw", RELIABLE)
+        self.verdicts, self.masks = [], []
+        self.node.create_subscription(SourceVerification, "/cpt/verification", self.verdicts.append, RELIABLE)
+        self.node.create_subscription(Image, "/cpt/verification/mask", self.masks.append, RELIABLE)
+        self.exe = SingleThreadedExecutor(context=ctx)
+        self.exe.add_node(self.node)
+
+    def spin_until(self, cond, timeout: float, proc=None) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if cond():
+                return True
+            if proc is not None and proc.poll() is not None:
+                raise AssertionError(f"node exited ({proc.returncode}): {proc.stderr.read()}")
+            self.exe.spin_once(timeout_sec=0.05)
+        return cond()
+
+    def connect(self, proc) -> None:
+        ok = self.spin_until(lambda: self.pub.get_subscription_count() > 0
+                             and all(s.get_publisher_count() > 0 for s in self.node.subscriptions), 20.0, proc)
+        assert ok, "the verification node did not come up"
+
+    def send(self, msg, proc, expect: int, timeout: float = 10.0) -> None:
+        n = len(self.verdicts)
+        self.pub.publish(msg)
+        if expect:
+            assert self.spin_until(lambda: len(self.verdicts) >= n + expect and len(self.masks) >= n + expect,
+                                   timeout, proc), "no verdict"
+
+
+@pytest.fixture
+def node_proc(spawn):
+    from cpt_bringup import procs
+
+    return spawn([procs.executable("cpt_source_verification_node"), "--ros-args", "-p", "reliable:=true"])
+
+
+def test_node_verifies_a_frame_with_the_source_and_rejects_one_without(ros_context, node_proc, frames):
+    from cpt_vision.nodes.image_msgs import camera_msgs
+
+    with_source, without = frames
+    h = Harness(ros_context)
+    h.connect(node_proc)
+    img, _ = camera_msgs(with_source, camera_info(CAM), 1_500_000_000, "camera")
+    h.send(img, node_proc, expect=1)
+    v, m = h.verdicts[-1], h.masks[-1]
+    assert v.verified and 0.3 < v.confidence <= 1.0 and v.blob_area_px > 150
+    assert (v.header.stamp.sec, v.header.stamp.nanosec, v.header.frame_id) == (1, 500_000_000, "camera")
+    assert list(v.pattern_rgb) == [255, 0, 170]
+    vs, us = np.nonzero(with_source.source_mask)
+    assert abs(v.blob_u - us.mean()) < 5 and abs(v.blob_v - vs.mean()) < 5
+    assert (m.height, m.width, m.encoding, m.step) == (480, 640, "mono8", 640) and m.header == v.header
+    mask = np.frombuffer(bytes(m.data), np.uint8).reshape(480, 640) > 0
+    assert np.count_nonzero(mask & with_source.source_mask) > 0.7 * np.count_nonzero(with_source.source_mask)
+
+    img, _ = camera_msgs(without, camera_info(CAM), 2_000_000_000)
+    h.send(img, node_proc, expect=1)
+    v = h.verdicts[-1]
+    assert not v.verified and v.confidence < 0.3
+    assert not np.frombuffer(bytes(h.masks[-1].data), np.uint8).any()
+
+
+def test_node_survives_bad_frames_and_still_processes_the_next_good_one(ros_context, node_proc, frames):
+    from sensor_msgs.msg import Image
+
+    from cpt_vision.nodes.image_msgs import header, image_msg
+
+    with_source, _ = frames
+    h = Harness(ros_context)
+    h.connect(node_proc)
+    rgb = with_source.image
+    bad = [
+        Image(height=480, width=640, encoding="32FC1", step=640 * 4, data=bytes(480 * 640 * 4)),  # encoding
+        Image(height=0, width=0, encoding="rgb8", step=0, data=b""),  # zero size
+        Image(height=480, width=640, encoding="rgb8", step=1000, data=rgb.tobytes()),  # step < 3·width
+        Image(height=480, width=640, encoding="rgb8", step=3 * 640, data=rgb.tobytes()[:1000]),  # short data
+    ]
+    for msg in bad:
+        h.send(msg, node_proc, expect=0)
+    good = image_msg(rgb, header(3_000_000_000, "camera"))
+    h.send(good, node_proc, expect=1)
+    assert node_proc.poll() is None
+    assert len(h.verdicts) == 1 and h.verdicts[0].verified and h.verdicts[0].header.stamp.sec == 3
+    # the rejections are counted in /diagnostics (published once a second)
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from cpt_behaviors.nodes.common import RELIABLE
+
+    counts: dict[str, str] = {}
+
+    def on_diag(msg):
+        for st in msg.status:
+            if "cpt_source_verification" in st.name:
+                counts.update({kv.key: kv.value for kv in st.values})
+
+    h.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, RELIABLE)
+    assert h.spin_until(lambda: counts.get("rejected frames") == "4" and counts.get("frames") == "5", 5.0, node_proc), counts
+    node_proc.terminate()
+    _, err = node_proc.communicate(timeout=10)
+    assert "dropped a frame" in err and "unsupported image encoding" in err
