@@ -126,6 +126,7 @@ class Graph:
             fh = open(log, "w")  # noqa: SIM115 - owned by the child for its lifetime
             self.procs[spec.key] = subprocess.Popen(args, env=self.env(), stdout=fh, stderr=subprocess.STDOUT,
                                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        (self.run_dir / "pids.json").write_text(json.dumps({k: p.pid for k, p in self.procs.items()}) + "\n")
 
     def dead(self) -> list[str]:
         return [k for k, p in self.procs.items() if p.poll() is not None]
@@ -148,7 +149,7 @@ class Graph:
 class Observer:
     """The launcher's own node: graph discovery checks, the start signal, the mission result."""
 
-    def __init__(self, domain: int):
+    def __init__(self, domain: int, watch_mission: bool = False):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -166,6 +167,49 @@ class Observer:
         self.start_pub = self.node.create_publisher(Empty, "/sim/start", LATCHED)
         self.node.create_subscription(String, "/sim/mission_result", self._on_result, LATCHED)
         self._Empty = Empty
+        self.declared_msg = None
+        self.complete_ns: int | None = None
+        self.first_ns: int | None = None
+        self.lcdps: list[int] = []
+        if watch_mission:
+            from geometry_msgs.msg import PointStamped
+            from nav_msgs.msg import Odometry
+            from std_msgs.msg import Header
+
+            from cpt_behaviors.nodes.common import RELIABLE, msg_ns
+            from cpt_interfaces.msg import Lcdp
+
+            self.node.create_subscription(PointStamped, "/cpt/declared_source",
+                                          lambda m: setattr(self, "declared_msg", m), LATCHED)
+            self.node.create_subscription(Header, "/cpt/mission_complete", self._on_complete, LATCHED)
+            self.node.create_subscription(Lcdp, "/cpt/lcdp", lambda m: self.lcdps.append(msg_ns(m)), RELIABLE)
+            self.node.create_subscription(Odometry, "/nav/odom", self._on_odom, RELIABLE)
+
+    def _on_complete(self, msg) -> None:
+        from cpt_behaviors.core.wire import stamp_to_ns
+
+        self.complete_ns = stamp_to_ns(msg.stamp.sec, msg.stamp.nanosec)
+
+    def _on_odom(self, msg) -> None:
+        from cpt_behaviors.nodes.common import msg_ns
+
+        if self.first_ns is None:
+            self.first_ns = msg_ns(msg)
+
+    def vehicle_result(self, seed: int) -> dict:
+        """Mission JSON without the simulator's truth: outcome/error/T_D are null."""
+        from cpt_behaviors.core.wire import from_ns
+        from cpt_behaviors.nodes.common import msg_ns
+
+        d = self.declared_msg
+        t0 = self.first_ns
+
+        def rel(ns):
+            return None if ns is None or t0 is None else from_ns(ns - t0)
+
+        return {"outcome": None, "declared": [d.point.x, d.point.y] if d else None, "error_m": None,
+                "t_declare_s": rel(msg_ns(d)) if d else None, "t_d_s": None, "t_mission_s": rel(self.complete_ns),
+                "lcdp_count": len(self.lcdps), "seed": int(seed)}
 
     def _on_result(self, msg) -> None:
         try:
@@ -229,12 +273,18 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
         t_start = time.monotonic()
         obs.start_mission()
         limit = mission_timeout if mission_timeout is not None else float("inf")
+        reported: set[str] = set()
         while obs.result is None:
             obs.spin(0.1)
-            if dead := [k for k in g.dead() if k != "sim" or obs.result is None]:
-                obs.spin(0.5)  # the sim may have published its result just before exiting
-                if obs.result is None:
-                    raise CptError("node died: " + "; ".join(g.describe_death(k) for k in dead), 1)
+            for k in g.dead():
+                if k == "sim":
+                    obs.spin(0.5)  # it may have published its result just before exiting
+                    if obs.result is None:
+                        raise CptError("the simulator died: " + g.describe_death(k), 1)
+                elif k not in reported:
+                    # the arbiter masks a dead behavior; the mission goes on, the exit code reports it
+                    reported.add(k)
+                    log(f"node died mid-mission: {g.describe_death(k)}")
             if time.monotonic() - t_start > limit:
                 raise CptError(f"mission did not finish within {limit:.0f} s of wall time", 1)
         result = dict(obs.result)
@@ -252,5 +302,65 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
 
 
 def run_no_sim(scenario: dict, args) -> int:
-    """Behaviors, arbiter and Declare-Source on wall-clock time against a real vehicle's topics."""
-    raise CptError("--no-sim is not wired yet", 1)
+    """Behaviors, arbiter and Declare-Source on wall-clock time against a real vehicle's topics.
+
+    Runs until the mission is complete (declared and home), ``--timeout`` wall seconds, or Ctrl-C.
+    The JSON has the fixed keys; what needs the simulator's truth (outcome, error, T_D) is null.
+    """
+    import sys
+
+    domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"vehicle-{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    g = Graph(scenario, args.seed, run_dir, domain, lockstep=False, sim=False, remaps=list(args.remap))
+    say = (lambda m: print(m, file=sys.stderr)) if args.json else print
+    obs = None
+    died: list[str] = []
+    try:
+        g.start()
+        obs = Observer(domain, watch_mission=True)
+        t0 = time.monotonic()
+        names = [s.name for s in g.specs]
+        while missing := obs.missing(names, {}):
+            if time.monotonic() - t0 > args.discovery_timeout:
+                raise CptError(f"nodes not up after {args.discovery_timeout:.0f} s: {', '.join(missing)}", 1)
+            if dead := g.dead():
+                raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
+            obs.spin(0.1)
+        say(f"{len(names)} nodes up on ROS_DOMAIN_ID={domain} (wall clock); waiting for sensors on "
+            + ", ".join(_remapped(t, args.remap) for t in ("/nav/odom", "/sensors/current", "/sensors/fluorometer")))
+        t_start = time.monotonic()
+        try:
+            while obs.complete_ns is None:
+                obs.spin(0.1)
+                for k in g.dead():
+                    if k not in died:
+                        died.append(k)
+                        say(f"node died: {g.describe_death(k)}")
+                if args.timeout is not None and time.monotonic() - t_start > args.timeout:
+                    say(f"stopping after --timeout {args.timeout:.0f} s")
+                    break
+        except KeyboardInterrupt:
+            say("interrupted")
+        obs.spin(0.2)
+        out = obs.vehicle_result(args.seed)
+        (run_dir / "result.json").write_text(json.dumps(out, indent=2) + "\n")
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(f"declared: {out['declared']}, LCDPs {out['lcdp_count']}, mission complete: "
+                  f"{out['t_mission_s'] is not None}")
+        print(f"logs: {run_dir}/logs", file=sys.stderr)
+        return 1 if died else 0
+    finally:
+        if obs is not None:
+            obs.close()
+        g.stop()
+
+
+def _remapped(topic: str, remaps: list[str]) -> str:
+    for r in remaps:
+        src, _, dst = r.partition(":=")
+        if src == topic:
+            return dst
+    return topic

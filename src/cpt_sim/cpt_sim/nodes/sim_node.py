@@ -153,6 +153,7 @@ class SimNode(Node):
                               or self.count_publishers("/cpt/guidance") < (1 if self.lockstep else 0)):
             executor.spin_once(timeout_sec=0.05)
         wall0, sim0 = time.monotonic(), self.world.t
+        self.get_logger().info("mission started")
         error = None
         while rclpy.ok():
             ns = to_ns(self.t0 + self.world.t)
