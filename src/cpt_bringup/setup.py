@@ -21,6 +21,7 @@ setup(
         'console_scripts': [
             'cpt = cpt_bringup.cli.main:main',
             'cpt_relay_node = cpt_bringup.nodes.relay_node:main',
+            'cpt_recorder_node = cpt_bringup.nodes.recorder_node:main',
         ],
     },
 )

@@ -41,6 +41,7 @@ BEHAVIOR_NODES = (
     NodeSpec("declare_source", "cpt_declare_source_node", "cpt_declare_source"),
     NodeSpec("arbiter", "cpt_arbiter_node", "cpt_arbiter"),
 )
+RECORDER = NodeSpec("recorder", "cpt_recorder_node", "cpt_recorder")
 
 #: topic -> (min publishers, min subscribers) that must be discovered before the mission starts
 SIM_TOPICS = {
@@ -99,12 +100,18 @@ class Graph:
     sim: bool = True
     remaps: list[str] = field(default_factory=list)
     discovery_timeout: float = 30.0
+    record: str | None = None
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     logs: dict[str, Path] = field(default_factory=dict)
 
     @property
     def specs(self) -> tuple[NodeSpec, ...]:
-        return ((SIM,) if self.sim else ()) + BEHAVIOR_NODES
+        return ((SIM,) if self.sim else ()) + BEHAVIOR_NODES + ((RECORDER,) if self.record else ())
+
+    def expected_topics(self) -> dict[str, tuple[int, int]]:
+        """Discovery targets; a recorder adds one subscriber to every mission topic."""
+        extra = 1 if self.record else 0
+        return {t: (npub, nsub + extra) for t, (npub, nsub) in SIM_TOPICS.items()}
 
     def env(self) -> dict[str, str]:
         env = procs.ros_env(self.domain)
@@ -116,6 +123,10 @@ class Graph:
         (self.run_dir / "params").mkdir(parents=True, exist_ok=True)
         (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
         remap_args = [a for r in self.remaps for a in ("-r", r)]
+        if self.record:
+            params["recorder"] = {"bag": str(Path(self.record).resolve()), "use_sim_time": self.sim,
+                                  "exclude": ["/rosout", "/parameter_events"],
+                                  "scenario_yaml": yaml.safe_dump(self.scenario, sort_keys=False)}
         for spec in self.specs:
             pfile = self.run_dir / "params" / f"{spec.key}.yaml"
             pfile.write_text(yaml.safe_dump({spec.name: {"ros__parameters": params[spec.key]}}, sort_keys=False))
@@ -251,7 +262,10 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
     run_dir = run_dir or Path("runs") / f"launch-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     run_dir.mkdir(parents=True, exist_ok=True)
     domain = pick_domain() if domain is None else domain
-    g = Graph(scenario, seed, run_dir, domain, lockstep, realtime, True, list(remaps or []), discovery_timeout)
+    if record:
+        _check_bag_path(record)
+    g = Graph(scenario, seed, run_dir, domain, lockstep, realtime, True, list(remaps or []), discovery_timeout,
+              record)
     obs = None
     try:
         g.start()
@@ -259,7 +273,7 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
         t0 = time.monotonic()
         names = [s.name for s in g.specs]
         while True:
-            missing = obs.missing(names, SIM_TOPICS)
+            missing = obs.missing(names, g.expected_topics())
             if not missing:
                 break
             if dead := g.dead():
@@ -289,6 +303,9 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
                 raise CptError(f"mission did not finish within {limit:.0f} s of wall time", 1)
         result = dict(obs.result)
         result["wall_s"] = time.monotonic() - t_start
+        if record:
+            obs.spin(0.3)  # the recorder's last messages (result, final diagnostics)
+            result["bag"] = str(record)
         dead = g.dead()
         if dead:
             result["dead_nodes"] = [g.describe_death(k) for k in dead]
@@ -299,6 +316,14 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
             obs.close()
         codes = g.stop()
         (run_dir / "exit_codes.json").write_text(json.dumps(codes, indent=2) + "\n")
+
+
+def _check_bag_path(path: str) -> None:
+    p = Path(path)
+    if p.suffix != ".mcap":
+        raise CptError(f"--record {path}: the bag must be a .mcap file")
+    if not p.resolve().parent.is_dir():
+        raise CptError(f"--record {path}: folder {p.resolve().parent} does not exist")
 
 
 def run_no_sim(scenario: dict, args) -> int:

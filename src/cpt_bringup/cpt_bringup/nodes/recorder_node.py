@@ -55,8 +55,11 @@ class RecorderNode(Node):
             self.writer.add_metadata(SCENARIO_METADATA, {"yaml": scenario_yaml})
         self.recorder = Recorder(self, self.writer, topics, [t for t in exclude if t], int(depth))
         self.recorder.discover()
-        self.create_timer(float(discovery_period), self.recorder.discover)
-        self.create_timer(max(0.05, float(chunk_interval) / 4), self.writer.flush_if_due)
+        # wall-clock timers: with use_sim_time the ROS clock stands still until /clock runs, and
+        # the recorder must already be subscribed before a simulated mission starts
+        wall = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+        self.create_timer(float(discovery_period), self.recorder.discover, clock=wall)
+        self.create_timer(max(0.05, float(chunk_interval) / 4), self.writer.flush_if_due, clock=wall)
         self.get_logger().info(f"recording to {path} ({'all topics' if topics is None else ', '.join(topics)})")
 
     def close(self) -> None:

@@ -30,7 +30,7 @@ vehicle:
   max_turn_rate: 1.0    # chosen: rad/s (~57 deg/s), a small AUV's yaw rate; lets counter-turns complete within lambda
 
 sensors:
-  fluorometer: {rate: 10.0, noise_std: 0.0}  # chosen: 10 Hz = control rate; noise-free (the paper's binary detector has no noise model)
+  fluorometer: {rate: 1.2, noise_std: 0.0}   # chosen: 1.2 Hz, an in-situ fluorometer's ~1 Hz response (the paper notes the sample rate shapes detections); with it SIZ_T reproduces Table I (10 Hz detects nearly every filament: error ~1 m, T_D ~55 s); noise-free like the paper's binary detector
   current: {rate: 10.0, noise_std: 0.1}      # paper: additive white Gaussian noise on the measured flow; std chosen 0.1 m/s (5 % of the mean)
   nav: {rate: 10.0, noise_std: 0.0}          # chosen: ideal navigation (the paper assumes known positions)
 
@@ -43,7 +43,7 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     margin: 6.0           # chosen: legs reverse 6 m inside the area edge (two turn radii plus a tick), so the vehicle stays inside
     flow_tau: 2.0         # chosen: low-pass of the measured flow, ~6x noise reduction, lag << the ~31 s meander period
   maintain_plume:
-    beta: 0.5236          # chosen: beta = 30 deg Track-In offset from up-flow, middle of the 20-45 deg paper-family range
+    beta: 0.7854          # chosen: beta = 45 deg Track-In offset from up-flow, the wide end of the 20-45 deg paper-family range: at a 1.2 Hz fluorometer it re-crosses the plume often enough
     beta_out: 0.7854      # chosen: 45 deg Track-Out offset after the counter-turn, a steeper cut back across the plume
     counter_turn_delay: 0.3  # chosen: 3 ticks without detection before counter-turning, so gaps between filaments are not exits
     speed: 2.0            # chosen: tracing speed, REMUS-class, equal to the mean flow
