@@ -45,7 +45,7 @@ RECORDER = NodeSpec("recorder", "cpt_recorder_node", "cpt_recorder")
 
 #: topic -> (min publishers, min subscribers) that must be discovered before the mission starts
 SIM_TOPICS = {
-    "/clock": (1, len(BEHAVIOR_NODES)),
+    "/clock": (1, 0),  # lockstep nodes take time from stamps; free-running ones subscribe
     "/nav/odom": (1, len(BEHAVIOR_NODES)),
     "/sensors/current": (1, len(BEHAVIOR_NODES) - 1),
     "/sensors/fluorometer": (1, len(BEHAVIOR_NODES) - 1),
@@ -61,8 +61,10 @@ def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, 
     """ROS parameters of every node, keyed by NodeSpec.key — the same values as the in-process runner."""
     m = scenario["mission"]
     period = float(m["control_period"])
+    # lockstep nodes take time from the sensor stamps, so they need no /clock subscription (one
+    # callback fewer per tick in every node); free-running nodes run timers on sim time
     io = {"lockstep": lockstep, "control_period": period, "reliable_sensors": lockstep,
-          "use_sim_time": sim}
+          "use_sim_time": sim and not lockstep}
     bp = P.behavior_params(scenario)
     out = {
         "find_plume": {**P.flatten(bp["find_plume"]), **io},
@@ -152,7 +154,20 @@ class Graph:
             pass
         return f"{key} (exit {p.returncode}){': ' + tail if tail else ''}"
 
+    def cpu_seconds(self) -> dict[str, float]:
+        """User+system CPU seconds of each live node (Linux /proc): where a graph's time goes."""
+        out = {}
+        tick = os.sysconf("SC_CLK_TCK")
+        for key, p in self.procs.items():
+            try:
+                fields = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                out[key] = (int(fields[11]) + int(fields[12])) / tick
+            except (OSError, IndexError, ValueError):
+                continue
+        return out
+
     def stop(self) -> dict[str, int | None]:
+        (self.run_dir / "cpu_seconds.json").write_text(json.dumps(self.cpu_seconds(), indent=2) + "\n")
         keys = list(self.procs)
         return dict(zip(keys, procs.stop_all([self.procs[k] for k in keys]), strict=True))
 

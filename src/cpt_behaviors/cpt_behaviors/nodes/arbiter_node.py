@@ -114,7 +114,9 @@ class ArbiterNode(Node):
         self.try_tick()
 
     def on_lock(self, name: str, msg: Bool) -> None:
-        self.core.set_lock(name, bool(msg.data), from_ns(self.get_clock().now().nanoseconds))
+        # lockstep: time is the tick being arbitrated; otherwise the node clock (sim or wall)
+        now = self.tick_ns if self.lockstep and self.tick_ns is not None else self.get_clock().now().nanoseconds
+        self.core.set_lock(name, bool(msg.data), from_ns(now))
 
     def on_odom(self, msg: Odometry) -> None:
         q = msg.pose.pose.orientation
