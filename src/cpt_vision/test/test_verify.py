@@ -91,3 +91,40 @@ def test_image_buffer_conversion_handles_encodings_and_rejects_bad_ones(frame_em
     for args in [(b"", 0, 0, "rgb8", 0), (rgb.tobytes()[:100], h, w, "rgb8", 3 * w), (rgb.tobytes(), h, w, "16UC1", 2 * w)]:
         with pytest.raises(ImageError):
             rgb_from_buffer(*args)
+
+
+def _iou(mask, gt):
+    return np.count_nonzero((mask > 0) & gt) / np.count_nonzero((mask > 0) | gt)
+
+
+def test_mask_grows_into_the_part_of_the_source_the_dye_veils():
+    from dataclasses import replace
+
+    from cpt_sim.core.camera import CameraParams, SceneObject, render
+    from cpt_vision.core.evaluate import meander_filaments
+
+    src = SceneObject(0.0, 0.0, 0.25, (255, 0, 170))
+    fil = meander_filaments((0.0, 0.0), 0.0, 6.0, 150, np.random.default_rng(2))
+    out = render(CameraParams(altitude=1.5), (0.0, 0.0, 0.0), src, fil, 8.3e8, np.random.default_rng(4), turbidity=0.1)
+    veiled = out.source_mask & (out.dye_alpha > 0.1)
+    assert veiled.sum() > 0.2 * out.source_mask.sum()  # the dye really covers a good part of the object
+    plain = verify(out.image, replace(VerifyParams(), veil_alpha=0.0))
+    grown = verify(out.image)
+    assert grown.verified and plain.verified
+    assert _iou(grown.mask, out.source_mask) > _iou(plain.mask, out.source_mask) + 0.05
+    assert np.count_nonzero((grown.mask > 0) & veiled) > 1.4 * np.count_nonzero((plain.mask > 0) & veiled)
+
+
+def test_background_sample_leaves_out_a_dye_plume_covering_most_of_the_frame():
+    from cpt_vision.core.colour import background_sample
+
+    # sand under water; a dye plume of varying opacity (so of varying colour) over two thirds of it
+    sand, dye = np.array([120.0, 150.0, 140.0]), np.array([110.0, 200.0, 110.0])
+    alpha = np.zeros((240, 320, 1))
+    alpha[:, 100:, 0] = np.linspace(0.15, 0.9, 220)
+    img = np.round(sand + alpha * (dye - sand)).astype(np.uint8)
+    sub = background_sample(img)
+    everything = background_sample(img, dye_margin=None)
+    assert np.abs(np.median(everything, axis=0) - sand).max() > 15  # the plain median is dye
+    assert np.abs(np.median(sub, axis=0) - sand).max() <= 2  # the sample's median is the sand
+    assert sub[:, 1].max() < 170  # only faint dye (opacity < ~0.4) stays in

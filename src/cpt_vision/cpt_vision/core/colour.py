@@ -15,7 +15,7 @@ import functools
 import cv2
 import numpy as np
 
-__all__ = ["SPACES", "CORRECTIONS", "preprocess", "flatten", "correction_lut", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
+__all__ = ["SPACES", "CORRECTIONS", "preprocess", "flatten", "correction_lut", "background_sample", "mix_rgb", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
 
 SPACES = ("rgb", "hsv", "lab")
 CORRECTIONS = ("none", "restore", "contrast")
@@ -30,15 +30,36 @@ def _encode(lin: np.ndarray) -> np.ndarray:
     return np.clip(np.round(s * 255.0), 0, 255).astype(np.uint8)
 
 
+def background_sample(image: np.ndarray, stride: int = 4, dye_margin: float | None = 0.025) -> np.ndarray:
+    """Every ``stride``-th pixel (N×3 uint8) of ``image``, without those greener than the seabed.
+
+    A dye plume (green-yellow) over most of the frame drags a per-channel median towards the dye and
+    the correction then paints the bare sand magenta. The seabed is the mode of the green
+    chromaticity g = G/(R+G+B) (dye spreads over a range of g, sand does not), so pixels with
+    g > mode + ``dye_margin`` are left out (None: keep all). Darker pixels stay, so the low
+    percentile keeps its meaning.
+    """
+    sub = image[::stride, ::stride].reshape(-1, 3)
+    if dye_margin is None:
+        return sub
+    total = sub[:, 0].astype(np.uint16) + sub[:, 1] + sub[:, 2] + 3  # column adds: 8× faster than sum(axis=1)
+    g = (sub[:, 1] + np.float32(1.0)) / total.astype(np.float32)
+    hist = np.bincount(np.minimum((g * np.float32(200.0)).astype(np.int32), 199), minlength=200)
+    mode = (np.argmax(np.convolve(hist, np.ones(5), mode="same")) + 0.5) / 200.0
+    keep = g <= np.float32(mode + dye_margin)
+    return sub[keep] if np.count_nonzero(keep) >= 0.1 * sub.shape[0] else sub
+
+
 def correction_lut(image: np.ndarray, background_rgb, dark_fraction: float = 0.25, low_pct: float = 2.0,
-                   stride: int = 4, contrast: float | None = None) -> np.ndarray:
+                   stride: int = 6, contrast: float | None = None, dye_margin: float | None = 0.025) -> np.ndarray:
     """Per-channel 256-entry table (1×256×3 uint8) that undoes attenuation and veil, estimated from ``image``.
 
     contrast: None → the restored colour; a gain g → 128 + g·(restored − background) in sRGB codes,
     i.e. the colour difference from the seabed around mid-grey (see ``contrast_pattern``).
-    Statistics come from every ``stride``-th pixel (a 16× subsample is plenty for a median).
+    Statistics come from every ``stride``-th pixel (a 36× subsample, 8500 px, is plenty for a median), less the
+    dye-coloured ones (``background_sample``).
     """
-    sub = image[::stride, ::stride].reshape(-1, 3)
+    sub = background_sample(image, stride, dye_margin)
     n = sub.shape[0]
     lut = np.empty((1, 256, 3), np.uint8)
     bg = _LIN[np.asarray(background_rgb, dtype=np.int64)]
@@ -54,6 +75,13 @@ def correction_lut(image: np.ndarray, background_rgb, dark_fraction: float = 0.2
             restored = np.clip(np.round(d), 0, 255).astype(np.uint8)
         lut[0, :, c] = restored
     return lut
+
+
+def mix_rgb(a_rgb, b_rgb, alpha: float) -> tuple[int, int, int]:
+    """sRGB colour of a layer of ``b`` with opacity ``alpha`` over ``a`` (mixed in linear light)."""
+    a = _LIN[np.asarray(a_rgb, dtype=np.int64)]
+    b = _LIN[np.asarray(b_rgb, dtype=np.int64)]
+    return tuple(int(v) for v in _encode((1.0 - alpha) * a + alpha * b))
 
 
 def contrast_pattern(pattern_rgb, background_rgb, contrast: float) -> tuple[int, int, int]:
@@ -76,7 +104,9 @@ def flatten(image: np.ndarray, grid: tuple[int, int] = (8, 6)) -> np.ndarray:
     8-bit fixed point (1/64 steps, at most 4×): two small resizes and one multiply.
     """
     h, w = image.shape[:2]
-    cells = cv2.resize(image, grid, interpolation=cv2.INTER_AREA).astype(np.float32).mean(axis=2)
+    # cell means from every 4th pixel: the cells are ≥ 80×80 px, the sample is plenty and 10× cheaper
+    sample = np.ascontiguousarray(image[1::4, 1::4]) if min(h, w) >= 16 * max(grid) else image
+    cells = cv2.resize(sample, grid, interpolation=cv2.INTER_AREA).astype(np.float32).mean(axis=2)
     gain = np.clip(np.round(64.0 * cells.mean() / np.maximum(cells, 1.0)), 0, 255).astype(np.uint8)
     gain3 = np.ascontiguousarray(np.repeat(gain[:, :, None], 3, axis=2))
     return cv2.multiply(image, cv2.resize(gain3, (w, h), interpolation=cv2.INTER_LINEAR), scale=1.0 / 64.0)

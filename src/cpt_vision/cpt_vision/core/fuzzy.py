@@ -82,15 +82,25 @@ DEFAULT_TERMS = {
 class FuzzyParams:
     """Parameters of the fuzzy segmentation of one pattern colour.
 
-    pattern_rgb: colour to match, sRGB 8-bit as seen in air (with ``correct`` on) or in the image.
-    space: rgb | hsv | lab. terms: per-channel breakpoints (None: DEFAULT_TERMS[space]).
-    medium_weight: cap of rule R2 in [0, 1]. defuzz: centroid | weighted. out_sets: (o0, o1), the
-    Unmatched set is 1 below o0 and 0 above o1, Matched the mirror image. threshold: y for the mask.
-    correct: ``none`` (match the raw image), ``restore`` (undo the water's colour first) or
-    ``contrast`` (restore, then match the colour *difference* from the seabed, 128 + g·(c − c_bg) with
-    g = contrast_gain: the veil cancels in a difference, so its hue stays put as range and turbidity
-    grow and only its saturation fades). background_rgb: seabed colour in air, sRGB; dark_fraction:
-    the seabed's low percentile as a fraction of its median (see ``colour.correction_lut``).
+    ``correct``: ``none`` matches the raw image, ``restore`` undoes the water's colour first,
+    ``contrast`` restores, then matches the colour *difference* from the seabed,
+    128 + g·(c − c_bg) with g = contrast_gain (the veil cancels in a difference, so its hue stays
+    put as range and turbidity grow and only its saturation fades).
+
+    Attributes
+    ----------
+    pattern_rgb : colour to match, sRGB 8-bit as seen in air (correction on) or in the image.
+    space : colour space of the matching: rgb (the paper) | hsv | lab.
+    terms : per-channel Small/Medium/Large breakpoints (None: DEFAULT_TERMS[space]).
+    medium_weight : cap of rule R2 (one channel Medium) on the Matched weight, in [0, 1].
+    defuzz : defuzzification: centroid (Mamdani) | weighted (height method).
+    out_sets : (o0, o1) of the output sets: Unmatched is 1 below o0 and 0 above o1, Matched mirrors it.
+    threshold : matched degree y at or above which a pixel is in the mask.
+    correct : underwater colour correction before matching: none | restore | contrast.
+    contrast_gain : gain g of the contrast correction.
+    background_rgb : seabed colour in air, sRGB 8-bit (what the correction maps the seabed to).
+    dark_fraction : the seabed's low percentile as a fraction of its median (colour.correction_lut).
+    flat_field : divide out smooth illumination (vignetting, lamp spot) before the correction.
     """
 
     pattern_rgb: tuple[int, int, int] = (255, 0, 170)

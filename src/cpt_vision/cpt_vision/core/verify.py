@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from cpt_vision.core.fuzzy import FuzzyParams, prepare, segment
+from cpt_vision.core.colour import mix_rgb
+from cpt_vision.core.fuzzy import FuzzyParams, Terms, membership_luts, prepare, rule_weights, segment
 from cpt_vision.core.image import check_rgb
 
 __all__ = ["VerifyParams", "Verdict", "verify", "blob_verdict", "clean_mask", "DEFAULT_PLUME"]
@@ -32,7 +33,25 @@ DEFAULT_PLUME = FuzzyParams(pattern_rgb=(150, 230, 40))
 
 @dataclass(frozen=True)
 class VerifyParams:
-    """Parameters of the verdict. Areas in pixels, kernel sizes in pixels (odd; 0 = skip)."""
+    """Parameters of the verdict. Areas in pixels, kernel sizes in pixels (odd; 0 = skip).
+
+    Attributes
+    ----------
+    source : fuzzy segmentation of the source pattern colour.
+    plume : fuzzy segmentation of the dye (plume) colour (Fig. 7b).
+    require_plume : verified also needs a plume blob touching the source blob.
+    low_threshold : hysteresis floor on the matched degree y; >= source.threshold disables growing.
+    open_px, close_px : morphological open / close kernel sizes, px (0 or 1 = skip).
+    min_area_px : smallest blob area that counts as the source, px.
+    min_degree : smallest mean matched degree of the blob for a verdict of true.
+    speckle_px : components smaller than this are dropped from the output mask, px.
+    plume_gap_px : largest gap between the plume and the source blob, px (require_plume).
+    min_plume_area_px : smallest plume component that counts, px (require_plume).
+    veil_alpha : dye opacity of the veiled-source colour the mask grows into (0 = no growing).
+    veil_terms : breakpoints of the veiled-source colour match (per channel).
+    veil_threshold : matched degree a veiled pixel needs to join the mask.
+    veil_margin : veiled pixels are searched in the blob's box widened by this × its size per side.
+    """
 
     source: FuzzyParams = FuzzyParams()
     plume: FuzzyParams = DEFAULT_PLUME
@@ -45,6 +64,10 @@ class VerifyParams:
     speckle_px: int = 30  # components smaller than this are dropped from the output mask
     plume_gap_px: int = 15
     min_plume_area_px: int = 300
+    veil_alpha: float = 0.25
+    veil_terms: tuple[Terms, Terms, Terms] = (Terms(10, 22, 26, 36), Terms(40, 80, 90, 130), Terms(40, 85, 90, 120))
+    veil_threshold: float = 0.5
+    veil_margin: float = 0.5
 
 
 @dataclass
@@ -165,6 +188,8 @@ def verify(image_rgb: np.ndarray, params: VerifyParams = VerifyParams()) -> Verd
     seg = segment(image_rgb, params.source, prepared=prepared)
     weak = seg.mask_at(params.low_threshold) if params.low_threshold < params.source.threshold else None
     verdict = blob_verdict(seg.mask, weak, seg.degree_in, params)
+    if params.veil_alpha > 0.0 and verdict.blob_area_px > 0:
+        verdict.mask = grow_veiled(prepared, verdict.mask, params)
     if params.require_plume:
         keys = ("space", "correct", "contrast_gain", "background_rgb", "dark_fraction", "flat_field")
         same = all(getattr(params.plume, k) == getattr(params.source, k) for k in keys)
@@ -175,3 +200,43 @@ def verify(image_rgb: np.ndarray, params: VerifyParams = VerifyParams()) -> Verd
         verdict.plume_touches = touches
         verdict.verified = verdict.verified and touches
     return verdict
+
+
+def veiled_params(params: VerifyParams) -> FuzzyParams:
+    """The source seen through a dye layer of opacity ``veil_alpha``: its colour, the veil terms."""
+    rgb = mix_rgb(params.source.pattern_rgb, params.plume.pattern_rgb, params.veil_alpha)
+    return FuzzyParams(pattern_rgb=rgb, space=params.source.space, terms=params.veil_terms,
+                       medium_weight=params.source.medium_weight, defuzz=params.source.defuzz,
+                       out_sets=params.source.out_sets, threshold=params.veil_threshold, correct=params.source.correct,
+                       contrast_gain=params.source.contrast_gain, background_rgb=params.source.background_rgb,
+                       dark_fraction=params.source.dark_fraction, flat_field=params.source.flat_field)
+
+
+def grow_veiled(prepared: np.ndarray, mask: np.ndarray, params: VerifyParams) -> np.ndarray:
+    """Extend the source mask into the parts of the object the dye plume veils.
+
+    The plume starts at the source and partly covers it; under a dye layer of opacity α the object's
+    colour moves along the line from the pattern to the dye colour (hue from magenta towards red).
+    Pixels matching that veiled colour, inside a box around the found blob (``veil_margin`` × its
+    size on each side) and connected to it, join the mask.
+    """
+    x, y, w, h = cv2.boundingRect(mask)
+    H, W = mask.shape
+    mx, my = int(params.veil_margin * w) + 2, int(params.veil_margin * h) + 2
+    roi = (slice(max(y - my, 0), min(y + h + my, H)), slice(max(x - mx, 0), min(x + w + mx, W)))
+    vp = veiled_params(params)
+    sub = np.ascontiguousarray(prepared[roi])
+    w_m, w_u = rule_weights(cv2.split(sub), membership_luts(vp), vp.medium_weight)
+    from cpt_vision.core.fuzzy import _threshold_mask
+
+    veil = _threshold_mask(w_m, w_u, vp, vp.threshold)
+    local = mask[roi]
+    grown = clean_mask(cv2.bitwise_or(veil, local), params.open_px, params.close_px)
+    grown = cv2.bitwise_or(grown, local)
+    n, labels = cv2.connectedComponents(grown, connectivity=8)
+    seeded = np.zeros(n, bool)
+    seeded[np.unique(labels[local > 0])] = True
+    seeded[0] = False
+    out = mask.copy()
+    out[roi] = np.where(seeded, 255, 0).astype(np.uint8)[labels]
+    return out

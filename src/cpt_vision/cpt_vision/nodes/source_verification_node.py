@@ -9,7 +9,8 @@ a throttled warning and counted in /diagnostics; the node keeps running.
 
 Parameters: ``source.*`` and ``plume.*`` are the fields of the two ``FuzzyParams`` (pattern colour,
 colour space, correction, breakpoints as ``*.breakpoints`` = b0 b1 b2 b3 per channel, NaN = the
-space's defaults), the rest those of ``VerifyParams``; all are read at start-up.
+space's defaults), the rest those of ``VerifyParams`` (``veil_breakpoints``: its veil_terms); all
+are read at start-up.
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ FUZZY_RANGES = {
 VERIFY_RANGES = {
     "low_threshold": (0.0, 1.0), "min_degree": (0.0, 1.0), "open_px": (0, 31), "close_px": (0, 31),
     "min_area_px": (1, 10_000_000), "speckle_px": (0, 10_000_000), "plume_gap_px": (0, 1000),
-    "min_plume_area_px": (0, 10_000_000),
+    "min_plume_area_px": (0, 10_000_000), "veil_alpha": (0.0, 0.95), "veil_threshold": (0.0, 1.0),
+    "veil_margin": (0.0, 10.0),
 }
 _RGB_FIELDS = ("pattern_rgb", "background_rgb")
 _PAIR_FIELDS = ("out_sets",)
@@ -71,25 +73,30 @@ def _declare_fuzzy(node: Node, default: FuzzyParams, prefix: str) -> FuzzyParams
         if len(v) != 2:
             raise SystemExit(f"{node.get_name()}: {full} must be two numbers, got {list(v)}")
         values[name] = (float(v[0]), float(v[1]))
-    full = prefix + "breakpoints"
-    flat = [math.nan] if default.terms is None else [float(x) for t in default.terms for x in (t.b0, t.b1, t.b2, t.b3)]
-    v = list(node.declare_parameter(full, flat, ParameterDescriptor(
-        description="Fuzzy-set breakpoints b0 b1 b2 b3 (8-bit units, 0 <= b0 < b1 <= b2 < b3) on |difference| "
-                    "for channels 1, 2, 3 of the colour space: 12 numbers; [NaN] = the defaults of the space "
-                    "(Fig. 6a).")).value)
-    if len(v) == 12:
-        try:
-            values["terms"] = tuple(Terms(*v[4 * c: 4 * c + 4]) for c in range(3))
-        except ValueError as exc:
-            raise SystemExit(f"{node.get_name()}: {full}: {exc}") from None
-    elif not (len(v) == 1 and math.isnan(v[0])):
-        raise SystemExit(f"{node.get_name()}: {full} must have 12 numbers (or [NaN]), got {len(v)}")
-    else:
-        values["terms"] = None
+    values["terms"] = _declare_breakpoints(node, prefix + "breakpoints", default.terms, allow_default=True)
     try:
         return replace(base, **values)
     except ValueError as exc:
         raise SystemExit(f"{node.get_name()}: invalid {prefix.rstrip('.')} parameters: {exc}") from None
+
+
+def _declare_breakpoints(node: Node, name: str, terms, allow_default: bool):
+    """Three channels' Terms as one double array b0 b1 b2 b3 × 3; [NaN] = None (the space's defaults)."""
+    flat = [math.nan] if terms is None else [float(x) for t in terms for x in (t.b0, t.b1, t.b2, t.b3)]
+    v = list(node.declare_parameter(name, flat, ParameterDescriptor(
+        description="Fuzzy-set breakpoints b0 b1 b2 b3 (8-bit units, 0 <= b0 < b1 <= b2 < b3) on |difference| "
+                    "for channels 1, 2, 3 of the colour space (Fig. 6a): 12 numbers"
+                    + ("; [NaN] = the defaults of the space." if allow_default else ".")
+    )).value)
+    if len(v) == 12:
+        try:
+            return tuple(Terms(*v[4 * c: 4 * c + 4]) for c in range(3))
+        except ValueError as exc:
+            raise SystemExit(f"{node.get_name()}: {name}: {exc}") from None
+    if allow_default and len(v) == 1 and math.isnan(v[0]):
+        return None
+    raise SystemExit(f"{node.get_name()}: {name} must have 12 numbers{' (or [NaN])' if allow_default else ''}, "
+                     f"got {len(v)}")
 
 
 def declare_verify_params(node: Node, default: VerifyParams | None = None) -> VerifyParams:
@@ -97,9 +104,10 @@ def declare_verify_params(node: Node, default: VerifyParams | None = None) -> Ve
     default = VerifyParams() if default is None else default
     source = _declare_fuzzy(node, default.source, "source.")
     plume = _declare_fuzzy(node, default.plume, "plume.")
-    rest = declare_dataclass(node, default, "", VERIFY_RANGES, skip=("source", "plume"))
+    rest = declare_dataclass(node, default, "", VERIFY_RANGES, skip=("source", "plume", "veil_terms"))
+    veil_terms = _declare_breakpoints(node, "veil_breakpoints", default.veil_terms, allow_default=False)
     try:
-        return replace(rest, source=source, plume=plume)
+        return replace(rest, source=source, plume=plume, veil_terms=veil_terms)
     except ValueError as exc:
         raise SystemExit(f"{node.get_name()}: invalid parameters: {exc}") from None
 
