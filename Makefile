@@ -27,9 +27,11 @@ $(VENV)/.packages: $(VENV)/.interfaces $(foreach p,$(PKGS),src/$(p)/setup.py src
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach p,$(PKGS),-e src/$(p))
 	@touch $@
 
+# The main job: one full paper-scenario mission through the ROS graph (every node its own
+# process, lockstep); prints the mission JSON and where the node logs are.
 run: setup
-	$(BIN)/cpt --version
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/cpt doctor
+	@$(BIN)/cpt --version
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/cpt launch --scenario paper --seed 1 --json
 
 test: setup
 	$(TEST_ENV) $(BIN)/python -m pytest -q tests src
