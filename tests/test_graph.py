@@ -89,3 +89,15 @@ def test_launch_rejects_bad_arguments_in_one_line(ros_domain):
     assert r.returncode == 2 and "--domain" in r.stderr and "Traceback" not in r.stderr
     r = _cpt(["launch", "--set", "declare.eps_tt=3"], ros_domain, timeout=60)
     assert r.returncode == 2 and "declare.eps_t" in r.stderr
+
+
+def test_verify_scenario_visits_the_point_and_the_graph_verifies_like_the_runner(ros_domain, tmp_path):
+    """mission.visit_declared: the camera fires over the declared point, the verdict is in the JSON."""
+    args = ["--scenario", "verify", "--seed", "5", "--json"]
+    mission = _cpt(["mission", *args], ros_domain)
+    launched = _cpt(["launch", *args, "--run-dir", str(tmp_path / "run"), "--timeout", "200"], ros_domain)
+    assert mission.returncode == 0 and launched.returncode == 0, launched.stderr[-2000:]
+    a, b = json.loads(mission.stdout), json.loads(launched.stdout)
+    assert a["verified"] is True and b["verified"] is True  # seed 5 declares within 2 m: the source is in view
+    assert a["t_mission_s"] == b["t_mission_s"] and a["declared"] == b["declared"]
+    assert "camera fired" in (tmp_path / "run" / "logs" / "sim.log").read_text()

@@ -42,6 +42,7 @@ BEHAVIOR_NODES = (
     NodeSpec("arbiter", "cpt_arbiter_node", "cpt_arbiter"),
 )
 RECORDER = NodeSpec("recorder", "cpt_recorder_node", "cpt_recorder")
+VERIFIER = NodeSpec("verification", "cpt_source_verification_node", "cpt_source_verification")
 
 #: topic -> (min publishers, min subscribers) that must be discovered before the mission starts
 SIM_TOPICS = {
@@ -77,7 +78,10 @@ def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, 
         out["sim"] = {"world": P.flatten(P.world_params(scenario)), "seed": int(seed), "control_period": period,
                       "lockstep": lockstep, "realtime_factor": float(realtime), "autostart": False,
                       "success_radius": float(m["success_radius"]), "t_max": float(scenario["t_max"]),
-                      "wait_subscribers": len(BEHAVIOR_NODES)}
+                      "wait_subscribers": len(BEHAVIOR_NODES),
+                      "camera": P.flatten(P.camera_params(scenario))}
+    if m["visit_declared"]:
+        out["verification"] = {"reliable": lockstep, "use_sim_time": sim and not lockstep}
     return out
 
 
@@ -108,12 +112,17 @@ class Graph:
 
     @property
     def specs(self) -> tuple[NodeSpec, ...]:
-        return ((SIM,) if self.sim else ()) + BEHAVIOR_NODES + ((RECORDER,) if self.record else ())
+        verify = bool(self.scenario["mission"]["visit_declared"])
+        return (((SIM,) if self.sim else ()) + BEHAVIOR_NODES + ((VERIFIER,) if verify else ())
+                + ((RECORDER,) if self.record else ()))
 
     def expected_topics(self) -> dict[str, tuple[int, int]]:
         """Discovery targets; a recorder adds one subscriber to every mission topic."""
         extra = 1 if self.record else 0
-        return {t: (npub, nsub + extra) for t, (npub, nsub) in SIM_TOPICS.items()}
+        topics = dict(SIM_TOPICS)
+        if self.scenario["mission"]["visit_declared"]:
+            topics.update({"/camera/image_raw": (1, 1), "/cpt/verification": (1, 1)})
+        return {t: (npub, nsub + extra) for t, (npub, nsub) in topics.items()}
 
     def env(self) -> dict[str, str]:
         env = procs.ros_env(self.domain)

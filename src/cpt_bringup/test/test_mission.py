@@ -135,3 +135,12 @@ def test_bad_arguments_exit_2_with_one_line(args, fragment, capsys):
     assert cpt_main(args) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_visit_declared_takes_one_picture_and_reports_the_verdict():
+    verify = load_scenario("verify")
+    r5 = run_mission(verify, 5)
+    assert r5["verified"] is True  # declared 1.6 m from the source: in the camera's view
+    r2 = run_mission(verify, 2)
+    assert r2["error_m"] > 4.0 and r2["verified"] is False  # the source is not under the camera
+    assert run_mission(load_scenario("paper"), 5)["verified"] is None  # the paper never visits

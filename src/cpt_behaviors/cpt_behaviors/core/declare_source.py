@@ -33,6 +33,8 @@ class DeclareSourceParams:
     declared_radius : m, the declared point counts as visited within this distance. Default 2.0.
     speed : m/s. Default 3.0: a transit with no sensing requirement, faster than tracing (2.0) and
         below the vehicle's 4 m/s limit.
+    dwell_s : s held (speed 0) over the declared point when visiting it, for Source-Verification's
+        picture. Default 3.0: longer than the camera's 1 s settle time plus a few ticks.
     """
 
     home_x: float = 80.0
@@ -41,6 +43,7 @@ class DeclareSourceParams:
     home_radius: float = 2.0
     declared_radius: float = 2.0
     speed: float = 3.0
+    dwell_s: float = 3.0
 
 
 class DeclareSource:
@@ -61,6 +64,7 @@ class DeclareSource:
         self.declared: tuple[float, float] | None = None
         self.phase = "idle"
         self.mission_complete = False
+        self._t_arrived = 0.0
 
     def on_declared(self, x: float, y: float) -> None:
         """A source has been declared at (x, y), m. Later calls (re-publications) are ignored."""
@@ -79,9 +83,13 @@ class DeclareSource:
         if self.phase == "to_declared":
             dx, dy = self.declared
             if math.hypot(dx - s.x, dy - s.y) <= p.declared_radius:
-                self.phase = "to_home"
+                self.phase, self._t_arrived = "at_declared", s.t
             else:
                 return Command(NAME, True, heading_to(s.x, s.y, dx, dy), p.speed)
+        if self.phase == "at_declared":
+            if s.t - self._t_arrived < p.dwell_s:
+                return Command(NAME, True, s.yaw, 0.0)  # hold over the point: the camera's picture
+            self.phase = "to_home"
         if self.phase == "to_home":
             if math.hypot(p.home_x - s.x, p.home_y - s.y) <= p.home_radius:
                 self.phase = "complete"

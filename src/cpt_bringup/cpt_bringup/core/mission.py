@@ -31,6 +31,7 @@ from cpt_behaviors.core.wire import sensing_over_wire
 from cpt_bringup.core import params as P
 from cpt_declare.core.methods import make_declarator
 from cpt_sim.core.scoring import Scorer
+from cpt_sim.core.verification import CameraTrigger, take_picture
 from cpt_sim.core.world import World
 
 #: behaviors of the in-process runner, low -> high priority (the arbiter's default order)
@@ -71,6 +72,8 @@ class Mission:
         self.arbiter = Arbiter(ArbiterParams.from_order(BEHAVIORS))
         self.declarator = make_declarator(scenario["declare"]["method"], P.declare_params(scenario))
         self.scorer = Scorer(P.scoring_params(scenario), t0=self.t0)
+        self.camera = CameraTrigger(P.camera_params(scenario))
+        self.verified: bool | None = None
         self.trace = Trace() if trace else None
         self.lcdp_count = 0
         self.declaration = None
@@ -90,6 +93,8 @@ class Mission:
         t = s.t
         truth = self.world.vehicle_state()
         self.scorer.observe(t, truth.x, truth.y)
+        if self.camera.check(t, truth.x, truth.y, self.scorer.declaration):
+            self.verify_source()
         commands = [self.find.step(s), self.maintain.step(s), self.reacquire.step(s), self.declare_layer.step(s)]
         if self.declare_layer.mission_complete:
             self.scorer.complete(t)
@@ -118,6 +123,13 @@ class Mission:
         self.world.advance(self.period)
         return True
 
+    def verify_source(self) -> None:
+        """Source-Verification at the declared point (Sec. V): one frame, the fuzzy verdict."""
+        from cpt_vision.core.verify import verify
+
+        frame = take_picture(self.world, self.camera.p, self.seed)
+        self.verified = bool(verify(frame.image).verified)
+
     def run(self) -> dict:
         while self.tick():
             pass
@@ -127,6 +139,7 @@ class Mission:
         """The fixed mission JSON keys (DESIGN.md) plus detail keys used by Monte Carlo."""
         out = self.scorer.result(self.lcdp_count, self.seed)
         out["method"] = self.scenario["declare"]["method"]
+        out["verified"] = self.verified
         return out
 
 

@@ -17,6 +17,7 @@ from cpt_behaviors.core.types import DetectionParams
 from cpt_declare.core.methods import DeclareParams
 from cpt_sim.core.params import AreaParams, FlowParams, PlumeParams, SensorParams, VehicleParams, WorldParams
 from cpt_sim.core.scoring import ScoringParams
+from cpt_sim.core.verification import CameraTriggerParams
 
 
 def _pair(v) -> tuple[float, float]:
@@ -100,3 +101,9 @@ def flatten(instance, prefix: str = "") -> dict:
             v = [float(x) for x in v]
         out[f.name] = v
     return out
+
+
+def camera_params(s: dict) -> CameraTriggerParams:
+    c = s["camera"]
+    return CameraTriggerParams(enabled=bool(s["mission"]["visit_declared"]), trigger_radius=c["trigger_radius"],
+                               settle_s=c["settle_s"], turbidity=c["turbidity"])

@@ -57,8 +57,9 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     speed: 2.0            # chosen: as tracing
     flow_tau: 2.0         # chosen: as find_plume
   declare_source:
-    declared_radius: 2.0  # chosen: the declared point counts as visited within 2 m (mission.visit_declared)
+    declared_radius: 1.0  # chosen: the declared point counts as visited within 1 m (mission.visit_declared), inside the camera's ~2 m footprint
     speed: 3.0            # chosen: transit home without sensing needs, faster than tracing
+    dwell_s: 3.0          # chosen: hold 3 s over the declared point when visiting it (the camera fires after 1 s)
 
 declare:
   method: siz_t         # paper: SIZ_T (Eqs. 1-3); joe2005 = Farrell 2005 rule; refined = cpt's improvement
@@ -83,4 +84,9 @@ mission:
   control_period: 0.1   # chosen: behaviors and arbiter run at 10 Hz, the sensor rate
   success_radius: 10.0  # paper: success = declared within 10 m of the true source; also the T_D start radius
   home_radius: 2.0      # chosen: mission complete within 2 m of home, m
-  visit_declared: false # paper: the vehicle returns home directly after declaring
+  visit_declared: false # paper: the vehicle returns home directly after declaring; true: visit the declared point and verify it with the camera (Sec. V)
+
+camera:                 # Source-Verification camera (used when mission.visit_declared is true)
+  trigger_radius: 1.5   # chosen: one picture within 1.5 m of the declared point (the visit holds within 1 m)
+  settle_s: 1.0         # chosen: not before 1 s after the declaration, so runner and graph fire at the same tick
+  turbidity: 0.2        # chosen: moderately clear coastal water (0 clear, 1 murky)

@@ -34,6 +34,7 @@ from cpt_behaviors.nodes.common import LATCHED, RELIABLE, Diagnostics, declare_d
 from cpt_interfaces.msg import Concentration, GuidanceCommand, Lcdp
 from cpt_sim.core.params import WorldParams
 from cpt_sim.core.scoring import Scorer, ScoringParams
+from cpt_sim.core.verification import CameraTrigger, CameraTriggerParams, take_picture
 from cpt_sim.core.world import World
 
 
@@ -62,6 +63,7 @@ class SimNode(Node):
         self.wait_subscribers = int(p("wait_subscribers", 0, ParameterDescriptor(
             description="Before the first tick, wait until /nav/odom has this many matched subscriptions "
                         "(lockstep: a tick published before its readers match would be lost).")).value)
+        self.camera = CameraTrigger(declare_dataclass(self, CameraTriggerParams(), "camera."))
         freeze_parameters(self)
         if self.seed < 0 or not (self.period > 0 and math.isfinite(self.period)):
             raise SystemExit(f"cpt_sim: invalid seed {self.seed} or control_period {self.period}")
@@ -76,6 +78,16 @@ class SimNode(Node):
         self.cur_pub = self.create_publisher(TwistStamped, "/sensors/current", RELIABLE)
         self.conc_pub = self.create_publisher(Concentration, "/sensors/fluorometer", RELIABLE)
         self.result_pub = self.create_publisher(String, "/sim/mission_result", LATCHED)
+        self.verified: bool | None = None
+        if self.camera.p.enabled:
+            from sensor_msgs.msg import CameraInfo, Image
+
+            from cpt_interfaces.msg import SourceVerification
+
+            self.image_pub = self.create_publisher(Image, "/camera/image_raw", RELIABLE)
+            self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", RELIABLE)
+            self.create_subscription(SourceVerification, "/cpt/verification",
+                                     lambda m: setattr(self, "verified", bool(m.verified)), RELIABLE)
         self.guidance: GuidanceCommand | None = None
         self.started = self.autostart
         self.lcdp_emitted: list[int] = []
@@ -134,11 +146,23 @@ class SimNode(Node):
         conc.header.frame_id = "base_link"
         self.conc_pub.publish(conc)
 
+    def publish_picture(self, ns: int) -> None:
+        """The Source-Verification picture: rendered now, published as image + camera_info."""
+        from cpt_sim.core.camera import CameraParams, camera_info
+        from cpt_vision.nodes.image_msgs import camera_msgs
+
+        frame = take_picture(self.world, self.camera.p, self.seed)
+        image, info = camera_msgs(frame.image, camera_info(CameraParams()), ns, "camera")
+        self.info_pub.publish(info)
+        self.image_pub.publish(image)
+        self.get_logger().info(f"camera fired at t={from_ns(ns):.1f} s")
+
     def result(self, error: str | None = None) -> dict:
         d = self.scorer.declaration
         limit = to_ns(d[0]) if d is not None else None
         n = sum(1 for e in self.lcdp_emitted if limit is None or e <= limit)
         out = self.scorer.result(n, self.seed)
+        out["verified"] = self.verified
         if error:
             out["error"] = error
         return out
@@ -160,6 +184,8 @@ class SimNode(Node):
             t = from_ns(ns)
             truth = self.world.vehicle_state()
             self.scorer.observe(t, truth.x, truth.y)
+            if self.camera.check(t, truth.x, truth.y, self.scorer.declaration):
+                self.publish_picture(ns)
             self.publish_tick(ns)
             self.diag.count("ticks")
             if self.lockstep:
