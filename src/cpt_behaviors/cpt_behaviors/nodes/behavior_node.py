@@ -30,6 +30,7 @@ class BehaviorNode(Node):
         super().__init__(f"cpt_{behavior}")
         self.behavior = behavior
         io = declare_io_parameters(self)
+        self.lockstep = bool(io["lockstep"])
         self.params = declare_dataclass(self, default_params, "", ranges)
         freeze_parameters(self)
         self.core = core_factory(self.params)

@@ -7,8 +7,9 @@ Declare-Source behavior then drives home (optionally via the declared point) on
 /cpt/cmd/declare_source, answering every tick like the other behaviors; on arrival it publishes
 /cpt/mission_complete (std_msgs/Header, stamp = the tick, transient_local).
 
-An LCDP is applied after this node has stepped the tick that emitted it (its ``emitted``
-stamp), so the declaration reaches the behavior on the next tick — the in-process order.
+In lockstep an LCDP is applied after this node has stepped the tick that emitted it (its
+``emitted`` stamp), so the declaration reaches the behavior on the next tick — the in-process
+order; free-running (a vehicle, a replay) it is applied on arrival.
 """
 
 from __future__ import annotations
@@ -76,8 +77,8 @@ class DeclareSourceNode(BehaviorNode):
         t_last = from_ns(stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
         emitted = stamp_to_ns(msg.emitted.sec, msg.emitted.nanosec) or to_ns(t_last)
         lcdp = LcdpCore(t_last, float(msg.point.x), float(msg.point.y), float(msg.flow.x), float(msg.flow.y))
-        if emitted <= self.tick_ns:
-            self.apply(emitted, lcdp)
+        if not self.lockstep or emitted <= self.tick_ns:
+            self.apply(emitted, lcdp)  # free-running (vehicle, replay): as soon as it arrives
         else:
             self.queue.append((emitted, lcdp))
 

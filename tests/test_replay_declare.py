@@ -1,0 +1,61 @@
+"""A Declare-Source node fed by `cpt replay` of the sample bag declares the recorded point."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from geometry_msgs.msg import PointStamped
+from rclpy import create_node
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from cpt_bringup import procs
+from cpt_bringup.bag.reader import BagReader
+
+pytestmark = pytest.mark.graph
+BAG = Path(__file__).resolve().parent.parent / "bags" / "paper_seed1.mcap"
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _recorded_declaration():
+    reader = BagReader(BAG)
+    msgs = [m for _, m in reader.deserialized(["/cpt/declared_source"])]
+    assert len(msgs) == 1
+    return msgs[0]
+
+
+def test_sample_bag_is_small_and_complete():
+    assert BAG.stat().st_size <= 2 * 1024 * 1024
+    reader = BagReader(BAG)
+    assert {"/nav/odom", "/sensors/fluorometer", "/sensors/current", "/cpt/guidance", "/cpt/lcdp",
+            "/cpt/siz", "/cpt/declared_source", "/cpt/active_behavior", "/diagnostics"} <= set(reader.topics)
+
+
+def test_declare_node_fed_by_replay_publishes_the_recorded_point(ros_context, ros_domain, spawn):
+    recorded = _recorded_declaration()
+    node = spawn([procs.executable("cpt_declare_source_node"), "--ros-args", "-p", "use_sim_time:=true"])
+    probe = create_node("replay_probe", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(probe)
+    got: list[PointStamped] = []
+    probe.create_subscription(PointStamped, "/cpt/declared_source", got.append, LATCHED)
+    t0 = time.monotonic()
+    while probe.count_subscribers("/cpt/lcdp") == 0:
+        assert time.monotonic() - t0 < 30 and node.poll() is None
+        ex.spin_once(timeout_sec=0.05)
+    replay = subprocess.run([sys.executable, "-m", "cpt_bringup.cli.main", "replay", str(BAG), "--rate", "0",
+                             "--topics", "/cpt/lcdp", "--domain", str(ros_domain), "--delay", "1.0"],
+                            capture_output=True, text=True, timeout=120, env=procs.ros_env(ros_domain))
+    assert replay.returncode == 0, replay.stderr
+    t1 = time.monotonic()
+    while not got and time.monotonic() - t1 < 15:
+        ex.spin_once(timeout_sec=0.05)
+    assert got, "the replayed LCDPs produced no declaration"
+    d = got[-1]
+    assert math.hypot(d.point.x - recorded.point.x, d.point.y - recorded.point.y) <= 1e-9
+    assert (d.header.stamp.sec, d.header.stamp.nanosec) == (recorded.header.stamp.sec, recorded.header.stamp.nanosec)
