@@ -92,6 +92,8 @@ class Kelp:
     trap_duration : s, an entanglement frees itself after this long. Default 30.0.
     release_turn : rad, turning the vehicle this far from its yaw at entanglement frees it at once
         (backing out / turning away, the escape Avoid-Obstacle performs). Default π/2.
+    release_grace : s, after getting free the vehicle cannot be entangled again for this long (it
+        backs out through the gap it tore). Default 10.0.
     """
 
     shape: Shape
@@ -99,6 +101,7 @@ class Kelp:
     trap_rate: float = 0.1
     trap_duration: float = 30.0
     release_turn: float = math.pi / 2
+    release_grace: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -254,6 +257,7 @@ class ObstacleField:
         self._stuck_until = -math.inf
         self._stuck_yaw = 0.0
         self._stuck_kelp: Kelp | None = None
+        self._immune_until = -math.inf
 
     @property
     def stuck(self) -> bool:
@@ -268,10 +272,12 @@ class ObstacleField:
         if self._stuck_kelp is not None:
             turned = abs((yaw - self._stuck_yaw + math.pi) % (2.0 * math.pi) - math.pi)
             if k is None or self.t >= self._stuck_until or turned > self._stuck_kelp.release_turn:
+                self._immune_until = self.t + self._stuck_kelp.release_grace
                 self._stuck_kelp = None
             else:
                 return Motion(x0, y0, False, False, True, True)
-        if k is not None and moving and self.rng.random() < -math.expm1(-k.trap_rate * dt):
+        if (k is not None and moving and self.t >= self._immune_until
+                and self.rng.random() < -math.expm1(-k.trap_rate * dt)):
             self._stuck_kelp, self._stuck_until, self._stuck_yaw = k, self.t + k.trap_duration, yaw
             return Motion(x0, y0, False, False, True, True)
         x, y, blocked, in_kelp = constrain_motion(self.obstacles, x0, y0, x1, y1)
@@ -370,7 +376,8 @@ def parse_obstacles(spec: list | None) -> Obstacles:
 
     Each item: ``kind: rock | kelp``; a circle ``center: [x, y], radius: r`` or a polygon
     ``vertices: [[x, y], ...]`` (≥ 3, m); optional ``name``; kelp only: ``speed_factor`` (0..1],
-    ``trap_rate`` (1/s, ≥ 0), ``trap_duration`` (s, ≥ 0), ``release_turn`` (rad, 0..π].
+    ``trap_rate`` (1/s, ≥ 0), ``trap_duration`` (s, ≥ 0), ``release_turn`` (rad, 0..π],
+    ``release_grace`` (s, ≥ 0).
     """
     if spec is None:
         return Obstacles()
@@ -400,6 +407,8 @@ def parse_obstacles(spec: list | None) -> Obstacles:
             kw["trap_rate"] = _num(f"{where}.trap_rate", item["trap_rate"], 0.0)
         if "trap_duration" in item:
             kw["trap_duration"] = _num(f"{where}.trap_duration", item["trap_duration"], 0.0)
+        if "release_grace" in item:
+            kw["release_grace"] = _num(f"{where}.release_grace", item["release_grace"], 0.0)
         if "release_turn" in item:
             kw["release_turn"] = _num(f"{where}.release_turn", item["release_turn"], 0.0, strict=True, hi=math.pi)
         kelp.append(Kelp(shape, **kw))
