@@ -15,7 +15,7 @@ import functools
 import cv2
 import numpy as np
 
-__all__ = ["SPACES", "CORRECTIONS", "preprocess", "flatten", "correction_lut", "background_sample", "mix_rgb", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
+__all__ = ["SPACES", "CORRECTIONS", "preprocess", "flatten", "flat_gain", "gain_image", "apply_gain", "lut_from_sample", "correction_lut", "background_sample", "mix_rgb", "correct", "contrast_pattern", "to_space", "pattern_in_space"]
 
 SPACES = ("rgb", "hsv", "lab")
 CORRECTIONS = ("none", "restore", "contrast")
@@ -59,7 +59,13 @@ def correction_lut(image: np.ndarray, background_rgb, dark_fraction: float = 0.2
     Statistics come from every ``stride``-th pixel (a 36× subsample, 8500 px, is plenty for a median), less the
     dye-coloured ones (``background_sample``).
     """
-    sub = background_sample(image, stride, dye_margin)
+    return lut_from_sample(background_sample(image, stride, dye_margin), background_rgb, dark_fraction, low_pct,
+                           contrast)
+
+
+def lut_from_sample(sub: np.ndarray, background_rgb, dark_fraction: float = 0.25, low_pct: float = 2.0,
+                    contrast: float | None = None) -> np.ndarray:
+    """``correction_lut`` from an N×3 uint8 seabed sample (``background_sample``)."""
     n = sub.shape[0]
     lut = np.empty((1, 256, 3), np.uint8)
     bg = _LIN[np.asarray(background_rgb, dtype=np.int64)]
@@ -95,6 +101,25 @@ def correct(image: np.ndarray, background_rgb, dark_fraction: float = 0.25, cont
     return cv2.LUT(image, correction_lut(image, background_rgb, dark_fraction, contrast=contrast))
 
 
+def flat_gain(image: np.ndarray, grid: tuple[int, int] = (8, 6)) -> np.ndarray:
+    """The ``grid`` (columns × rows) of illumination gains of ``flatten``, uint8 in 1/64 steps (at most 4×)."""
+    h, w = image.shape[:2]
+    # cell means from every 4th pixel: the cells are ≥ 80×80 px, the sample is plenty and 10× cheaper
+    sample = np.ascontiguousarray(image[1::4, 1::4]) if min(h, w) >= 16 * max(grid) else image
+    cells = cv2.resize(sample, grid, interpolation=cv2.INTER_AREA).astype(np.float32).mean(axis=2)
+    return np.clip(np.round(64.0 * cells.mean() / np.maximum(cells, 1.0)), 0, 255).astype(np.uint8)
+
+
+def gain_image(gain: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """The gain grid interpolated to ``size`` (w, h): one channel, uint8 (1/64 steps)."""
+    return cv2.resize(gain, size, interpolation=cv2.INTER_LINEAR)
+
+
+def apply_gain(image: np.ndarray, gain1: np.ndarray) -> np.ndarray:
+    """image · gain1 / 64 per pixel (gain1: one channel, the image's H×W), saturating uint8."""
+    return cv2.multiply(image, cv2.merge((gain1, gain1, gain1)), scale=1.0 / 64.0)
+
+
 def flatten(image: np.ndarray, grid: tuple[int, int] = (8, 6)) -> np.ndarray:
     """Divide out smooth illumination (vignetting, lamp hot spot): image · mean(L)/L, one gain for all channels.
 
@@ -104,10 +129,7 @@ def flatten(image: np.ndarray, grid: tuple[int, int] = (8, 6)) -> np.ndarray:
     8-bit fixed point (1/64 steps, at most 4×): two small resizes and one multiply.
     """
     h, w = image.shape[:2]
-    # cell means from every 4th pixel: the cells are ≥ 80×80 px, the sample is plenty and 10× cheaper
-    sample = np.ascontiguousarray(image[1::4, 1::4]) if min(h, w) >= 16 * max(grid) else image
-    cells = cv2.resize(sample, grid, interpolation=cv2.INTER_AREA).astype(np.float32).mean(axis=2)
-    gain = np.clip(np.round(64.0 * cells.mean() / np.maximum(cells, 1.0)), 0, 255).astype(np.uint8)
+    gain = flat_gain(image, grid)
     gain3 = np.ascontiguousarray(np.repeat(gain[:, :, None], 3, axis=2))
     return cv2.multiply(image, cv2.resize(gain3, (w, h), interpolation=cv2.INTER_LINEAR), scale=1.0 / 64.0)
 

@@ -32,7 +32,19 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from cpt_vision.core.colour import CORRECTIONS, SPACES, contrast_pattern, pattern_in_space, preprocess, to_space
+from cpt_vision.core.colour import (
+    CORRECTIONS,
+    SPACES,
+    apply_gain,
+    background_sample,
+    contrast_pattern,
+    flat_gain,
+    gain_image,
+    lut_from_sample,
+    pattern_in_space,
+    preprocess,
+    to_space,
+)
 from cpt_vision.core.image import check_rgb
 
 __all__ = [
@@ -46,6 +58,8 @@ __all__ = [
     "centroid",
     "rule_weights",
     "segment",
+    "Stages",
+    "stages",
 ]
 
 
@@ -311,3 +325,63 @@ def segment(image: np.ndarray, params: FuzzyParams = FuzzyParams(), prepared: np
     w_m, w_u = rule_weights(cv2.split(conv), membership_luts(params), params.medium_weight)
     mask = _threshold_mask(w_m, w_u, params, params.threshold)
     return Segmentation(w_matched=w_m, w_unmatched=w_u, mask=mask, params=params)
+
+
+@dataclass
+class Stages:
+    """The colour correction of one frame, ready to apply to any part of it or to a half-size copy.
+
+    The flat-field gain grid and the correction table are estimated once from the whole frame
+    (exactly as ``prepare`` does); ``region`` then gives ``prepare``'s output on a sub-image only, so
+    the full-resolution work can be confined to boxes found on the half-size image (``half``).
+    """
+
+    image: np.ndarray
+    space: str
+    gain: np.ndarray | None  # flat-field gain grid (uint8, 1/64 steps) or None
+    gain_full: np.ndarray | None  # the gain at every pixel, one channel
+    lut: np.ndarray | None  # 1×256×3 correction table or None
+
+    def restored(self, region: tuple[slice, slice] | None = None) -> np.ndarray:
+        """The colour-corrected RGB sub-image (uint8, before the colour-space conversion)."""
+        img = self.image if region is None else np.ascontiguousarray(self.image[region])
+        if self.gain_full is not None:
+            g = self.gain_full if region is None else np.ascontiguousarray(self.gain_full[region])
+            img = apply_gain(img, g)
+        return img if self.lut is None else cv2.LUT(img, self.lut)
+
+    def region(self, region: tuple[slice, slice] | None = None) -> np.ndarray:
+        """``prepare`` of the whole frame restricted to ``region`` (None: all of it)."""
+        return to_space(self.restored(region), self.space)
+
+    def half(self) -> np.ndarray:
+        """The frame at half size (2×2 area average), corrected with the same gain and table, in ``space``."""
+        h, w = self.image.shape[:2]
+        size = (max(w // 2, 1), max(h // 2, 1))
+        img = cv2.resize(self.image, size, interpolation=cv2.INTER_AREA)
+        if self.gain is not None:
+            img = apply_gain(img, gain_image(self.gain, size))
+        if self.lut is not None:
+            img = cv2.LUT(img, self.lut)
+        return to_space(img, self.space)
+
+
+def stages(image: np.ndarray, params: FuzzyParams, stride: int = 6) -> Stages:
+    """Estimate the correction of ``image`` (checked) for ``params``; see ``Stages``.
+
+    The seabed statistics are those of ``colour.correction_lut`` on the flattened frame (every
+    ``stride``-th pixel, dye-coloured ones left out), computed on the sample only.
+    """
+    check_rgb(image)
+    if params.correct == "none":
+        return Stages(image, params.space, None, None, None)
+    h, w = image.shape[:2]
+    gain = gain_full = None
+    sub = np.ascontiguousarray(image[::stride, ::stride])
+    if params.flat_field:
+        gain = flat_gain(image)
+        gain_full = gain_image(gain, (w, h))
+        sub = apply_gain(sub, np.ascontiguousarray(gain_full[::stride, ::stride]))
+    contrast = params.contrast_gain if params.correct == "contrast" else None
+    lut = lut_from_sample(background_sample(sub, 1), params.background_rgb, params.dark_fraction, contrast=contrast)
+    return Stages(image, params.space, gain, gain_full, lut)
