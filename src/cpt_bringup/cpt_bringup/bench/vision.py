@@ -1,21 +1,23 @@
-"""Benchmark of Source-Verification: verify() frames/s at 640×480 on one core."""
+"""Benchmark of Source-Verification: verify() frames/s at 640×480 on one core (best round of several)."""
 
 from __future__ import annotations
 
+import math
 import time
 
 KEYS = ["vision_fps"]
 
 
-def _rate(fn, frames, min_s: float) -> float:
-    n, t0 = 0, time.perf_counter()
-    while True:
+def _rate(fn, frames, min_s: float, min_rounds: int = 5) -> float:
+    """Frames/s of the best round over the frames (the machine may be shared: best-of-N, not the mean)."""
+    best, rounds, t_start = math.inf, 0, time.perf_counter()
+    while rounds < min_rounds or time.perf_counter() - t_start < min_s:
+        t0 = time.perf_counter()
         for f in frames:
             fn(f)
-        n += len(frames)
-        dt = time.perf_counter() - t0
-        if dt >= min_s:
-            return n / dt
+        best = min(best, time.perf_counter() - t0)
+        rounds += 1
+    return len(frames) / best
 
 
 def run(quick: bool = False) -> dict:
