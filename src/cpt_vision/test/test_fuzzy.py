@@ -101,3 +101,17 @@ def test_defuzzified_degree_falls_as_unmatched_weight_rises():
         table = defuzz_table(mode, (0.3, 0.7))
         assert np.all(np.diff(table[1:], axis=1) <= 1e-7)
         assert np.all(np.diff(table[:, 1:], axis=0) >= -1e-7)
+
+
+@pytest.mark.parametrize("correct", ["restore", "contrast", "none"])
+def test_staged_correction_equals_prepare_on_the_whole_frame_and_on_a_box(frame_with_source, correct):
+    from cpt_vision.core.fuzzy import prepare, stages
+
+    img = frame_with_source.image
+    p = FuzzyParams(correct=correct)
+    st = stages(img, p)
+    full = prepare(img, p)
+    np.testing.assert_array_equal(st.region(), full)
+    box = (slice(37, 211), slice(101, 390))
+    np.testing.assert_array_equal(st.region(box), full[box])
+    assert st.half().shape == (img.shape[0] // 2, img.shape[1] // 2, 3)

@@ -128,3 +128,26 @@ def test_background_sample_leaves_out_a_dye_plume_covering_most_of_the_frame():
     assert np.abs(np.median(everything, axis=0) - sand).max() > 15  # the plain median is dye
     assert np.abs(np.median(sub, axis=0) - sand).max() <= 2  # the sample's median is the sand
     assert sub[:, 1].max() < 170  # only faint dye (opacity < ~0.4) stays in
+
+
+def test_two_stage_verdict_matches_the_full_frame_one(frame_with_source, frame_empty, frame_plume_only):
+    from dataclasses import replace
+
+    full = replace(VerifyParams(), two_stage=False)
+    for f in (frame_with_source, frame_empty, frame_plume_only):
+        a, b = verify(f.image), verify(f.image, full)
+        assert a.verified == b.verified
+        assert a.blob_area_px == b.blob_area_px and a.mean_degree == pytest.approx(b.mean_degree)
+        if b.blob_area_px:
+            assert a.blob_centroid == pytest.approx(b.blob_centroid)
+            np.testing.assert_array_equal(a.mask, b.mask)
+
+
+def test_large_blobs_need_a_higher_mean_degree():
+    from cpt_vision.core.verify import required_degree
+
+    p = VerifyParams()
+    assert required_degree(100, p) == p.min_degree
+    assert required_degree(p.large_to_px * 2, p) == pytest.approx(p.min_degree_large)
+    mid = required_degree(0.5 * (p.large_from_px + p.large_to_px), p)
+    assert p.min_degree < mid < p.min_degree_large

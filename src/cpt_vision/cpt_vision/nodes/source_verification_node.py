@@ -47,7 +47,8 @@ VERIFY_RANGES = {
     "low_threshold": (0.0, 1.0), "min_degree": (0.0, 1.0), "open_px": (0, 31), "close_px": (0, 31),
     "min_area_px": (1, 10_000_000), "speckle_px": (0, 10_000_000), "plume_gap_px": (0, 1000),
     "min_plume_area_px": (0, 10_000_000), "veil_alpha": (0.0, 0.95), "veil_threshold": (0.0, 1.0),
-    "veil_margin": (0.0, 10.0),
+    "veil_margin": (0.0, 10.0), "min_degree_large": (0.0, 1.0), "detect_threshold": (0.0, 1.0),
+    "detect_margin_px": (0, 1000),
 }
 _RGB_FIELDS = ("pattern_rgb", "background_rgb")
 _PAIR_FIELDS = ("out_sets",)
