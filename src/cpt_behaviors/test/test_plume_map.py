@@ -1,0 +1,230 @@
+"""Construct-Plume-Map: the HMM against brute-force Bayes on hand-built grids, its concentration near
+the true source on a simulated detection history, its cost per update, and the behavior's switching."""
+
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+
+from cpt_behaviors.core.plume_map import (
+    PlumeMap,
+    PlumeMapBehavior,
+    PlumeMapBehaviorParams,
+    PlumeMapParams,
+    axis_operator,
+)
+from cpt_behaviors.core.types import DetectionParams, Sensing
+
+
+def _dense_axis(op, size):
+    """The 1-D push operator as a dense matrix (column j: where cell j's odor goes)."""
+    n, wm, w0, wp = op
+    a = np.diag(np.full(size, w0)) + np.diag(np.full(size - 1, wp), -1) + np.diag(np.full(size - 1, wm), 1)
+    return np.linalg.matrix_power(a, n)
+
+
+def test_axis_operator_weights_are_a_probability_split():
+    for u, k, h in [(2.0, 1.0, 0.1), (-7.0, 0.0, 1.0), (0.3, 5.0, 0.5), (0.0, 0.0, 0.1)]:
+        n, wm, w0, wp = axis_operator(u, k, h, 2.5)
+        assert min(wm, w0, wp) >= 0.0 and wm + w0 + wp == pytest.approx(1.0)
+        # mean displacement u·h and variance ≥ 2·K·h, cells²
+        m = _dense_axis((n, wm, w0, wp), 61)[:, 30]
+        c = np.arange(61) - 30
+        assert m @ c == pytest.approx(u * h / 2.5, abs=1e-12)
+        assert m @ c**2 - (m @ c) ** 2 >= 2 * k * h / 2.5**2 - 1e-12
+
+
+def test_source_posterior_matches_brute_force_bayes_on_a_small_2d_grid():
+    rng = np.random.default_rng(5)
+    p = PlumeMapParams(x_min=0.0, x_max=5.0, y_min=0.0, y_max=4.0, cell=1.0, spread=0.2, release_rate=2.0,
+                       p_detect=0.6, p_false=0.05, window=1e9, evidence_weight=1.0, flow_tau=0.0, max_dt=10.0)
+    pm = PlumeMap(p)
+    nx, ny = pm.nx, pm.ny
+    assert (nx, ny) == (5, 4)
+    steps = []
+    t = 0.0
+    for _ in range(25):
+        t += rng.uniform(0.2, 0.8)
+        u, v = rng.normal(0.8, 0.6), rng.normal(0.0, 0.6)
+        x, y = rng.uniform(0, 5), rng.uniform(0, 4)
+        z = bool(rng.random() < 0.4)
+        steps.append((t, u, v, x, y, z))
+        pm.update(Sensing(t, x, y, 0.0, u, v, 0.0), z)
+    # Brute force: for every source hypothesis S, run the Poisson-intensity forward model with dense
+    # Kronecker transitions and multiply the observation likelihoods (exact Bayes over S).
+    logpost = np.zeros(nx * ny)
+    t_prev = None
+    for S in range(nx * ny):
+        lam = np.zeros(nx * ny)
+        ll = 0.0
+        t_prev = None
+        for t, u, v, x, y, z in steps:
+            h = 0.0 if t_prev is None else t - t_prev
+            t_prev = t
+            T = np.kron(_dense_axis(axis_operator(v, p.spread, h, 1.0), ny), _dense_axis(axis_operator(u, p.spread, h, 1.0), nx))
+            lam = T @ lam
+            lam[S] += p.release_rate * h
+            c = int(y) * nx + int(x)
+            p1 = p.p_false + (p.p_detect - p.p_false) * (1.0 - math.exp(-lam[c]))
+            ll += math.log(p1 if z else 1.0 - p1)
+        logpost[S] = ll
+    post = np.exp(logpost - logpost.max())
+    post /= post.sum()
+    np.testing.assert_allclose(pm.source.ravel(), post, atol=1e-9, rtol=0)
+    x, y, prob = pm.most_likely_source()
+    k = int(np.argmax(post))
+    assert (x, y) == (k % nx + 0.5, k // nx + 0.5) and prob == pytest.approx(post[k], abs=1e-9)
+
+
+def test_presence_forward_pass_matches_joint_hmm_enumeration_on_a_1d_shift_chain():
+    # 4 cells in a row, flow of exactly one cell per update (each cell has one parent: the
+    # per-cell filter is exact), source known to be in cell 0 (one-hot prior).
+    p = PlumeMapParams(x_min=0.0, x_max=4.0, y_min=0.0, y_max=1.0, cell=1.0, spread=0.0, release_rate=0.7,
+                       p_detect=0.7, p_false=0.1, window=1e9, evidence_weight=1.0, flow_tau=0.0)
+    prior = np.array([[1.0, 0.0, 0.0, 0.0]])
+    pm = PlumeMap(p, prior)
+    h, n = 0.5, 4
+    obs = [(0.5, True), (1.5, False), (2.5, True), (0.5, False), (3.5, True), (1.5, True), (2.5, False),
+           (0.5, True), (3.5, False), (2.5, True)]
+    states = np.array(list(itertools.product((0, 1), repeat=n)))  # joint hidden states
+    q0 = 1.0 - math.exp(-p.release_rate * h)
+    trans = np.zeros((len(states), len(states)))  # trans[new, old]
+    for a, old in enumerate(states):
+        for b, new in enumerate(states):
+            if np.any(new[1:] != old[:-1]):
+                continue  # cells 1..3 copy their up-flow parent
+            trans[b, a] = q0 if new[0] else 1.0 - q0  # cell 0: the source's release
+    alpha = np.zeros(len(states))
+    alpha[0] = 1.0  # no odor anywhere at t = 0
+    for k, (x, z) in enumerate(obs):
+        if k > 0:
+            alpha = trans @ alpha
+        c = int(x)
+        lik = np.where(states[:, c] == 1, p.p_detect if z else 1 - p.p_detect, p.p_false if z else 1 - p.p_false)
+        alpha = alpha * lik
+        alpha /= alpha.sum()
+        pm.update(Sensing(k * h, x, 0.5, 0.0, 1.0 / h, 0.0, 0.0), z)
+        np.testing.assert_allclose(pm.presence[0], alpha @ states, atol=1e-9, rtol=0)
+
+
+def test_single_cell_presence_is_the_two_state_hmm():
+    p = PlumeMapParams(x_min=0.0, x_max=2.0, y_min=0.0, y_max=2.0, cell=2.0, spread=0.5, release_rate=0.3,
+                       p_detect=0.8, p_false=0.02, flow_tau=0.0, evidence_weight=1.0)
+    pm = PlumeMap(p)
+    # odor the cell keeps over both axes (0.4 m/s along x, none along y; the rest leaves the grid)
+    stay = _dense_axis(axis_operator(0.4, 0.5, 0.1, 2.0), 1)[0, 0] * _dense_axis(axis_operator(0.0, 0.5, 0.1, 2.0), 1)[0, 0]
+    q = 1.0 - math.exp(-0.3 * 0.1)
+    A = np.array([[1 - q, (1 - stay) * (1 - q)], [q, 1 - (1 - stay) * (1 - q)]])  # [new, old], states (0, 1)
+    alpha = np.array([1.0, 0.0])
+    zs = [False, True, True, False, False, True, False, False, False, True]
+    for k, z in enumerate(zs):
+        if k:
+            alpha = A @ alpha
+        alpha = alpha * (np.array([0.02, 0.8]) if z else np.array([0.98, 0.2]))
+        alpha /= alpha.sum()
+        pm.update(Sensing(0.1 * k, 1.0, 1.0, 0.0, 0.4, 0.0, 0.0), z)
+        assert pm.presence[0, 0] == pytest.approx(alpha[1], abs=1e-12)
+
+
+def _lawnmower_history(seed, legs=(70.0, 55.0, 40.0, 30.0, 25.0), half_width=25.0):
+    """A seeded simulated mission (cpt_sim World, paper scenario) with a scripted vehicle: cross-flow
+    legs at the given x, closing in on the source; yields (Sensing, detected) per 0.1 s tick."""
+    from cpt_sim.core.params import WorldParams
+    from cpt_sim.core.world import World
+
+    w = World(WorldParams(spin_up_s=60.0), np.random.default_rng(seed))
+    w.spin_up()
+    way = []
+    for i, x in enumerate(legs):
+        ys = (-half_width, half_width) if i % 2 == 0 else (half_width, -half_width)
+        way += [(x, ys[0]), (x, ys[1])]
+    det = DetectionParams()
+    for gx, gy in way:
+        while True:
+            r = w.readings()
+            v = w.vehicle_state()
+            if math.hypot(gx - v.x, gy - v.y) < 1.5:
+                break
+            w.set_command(math.atan2(gy - v.y, gx - v.x), 2.0)
+            yield Sensing(r.t, r.x, r.y, r.yaw, r.flow_u, r.flow_v, r.concentration), det.detect(r.concentration)
+            w.advance(0.1)
+
+
+def test_source_map_concentrates_near_the_true_source_after_a_seeded_simulated_history():
+    pm = PlumeMap(PlumeMapParams())
+    for s, hit in _lawnmower_history(seed=1):
+        pm.update(s, hit)
+    assert pm.n_detections > 20
+    x, y, _ = pm.most_likely_source()
+    assert math.hypot(x - 20.0, y) < 8.0  # true source (20, 0), unknown to the map
+    assert pm.source_mass_within(20.0, 0.0, 10.0) > 0.5  # vs 0.03 under the uniform prior
+    # the odor-presence map is high where the plume was crossed, low up-flow of the source
+    assert pm.presence[pm.cell_of(25.0, 0.0)] > pm.presence[pm.cell_of(5.0, 0.0)]
+
+
+def test_update_cost_on_the_100_m_area_fits_a_control_tick():
+    pm = PlumeMap(PlumeMapParams())  # 40 x 40 cells, 60 s window = 600 stored transitions at 10 Hz
+    rng = np.random.default_rng(0)
+    for k in range(700):  # fill the window (and compile)
+        pm.update(Sensing(0.1 * k, 50.0, 0.0, 0.0, 2.0 + rng.normal(0, 0.1), rng.normal(0, 0.1), 0.0), k % 50 == 0)
+    n = 200
+    t0 = time.perf_counter()
+    for k in range(700, 700 + n):
+        pm.update(Sensing(0.1 * k, 50.0, 0.0, 0.0, 2.0, 0.1, 0.0), k % 50 == 0)
+    us = 1e6 * (time.perf_counter() - t0) / n
+    print(f"plume map update: {us:.0f} us ({pm.nx}x{pm.ny} cells, {pm._end - pm._start} transitions)")
+    assert us < 5000.0  # well under the 100 ms tick even on a loaded 2-core machine
+
+
+def test_grid_geometry_and_occupancy_export():
+    pm = PlumeMap(PlumeMapParams(cell=2.5))
+    g = pm.grid_info
+    assert g == (0.0, -50.0, 2.5, 40, 40)
+    assert pm.cell_of(0.1, -49.9) == (0, 0) and pm.cell_of(99.9, 49.9) == (39, 39) and pm.cell_of(-1, 0) is None
+    assert pm.cell_center(0, 0) == (1.25, -48.75)
+    occ = PlumeMap.occupancy(pm.source, relative=True)
+    assert occ.dtype == np.int8 and occ.shape == (40, 40) and occ.max() == 100
+    assert PlumeMap.occupancy(np.array([[0.0, 0.504, 1.2]])).tolist() == [[0, 50, 100]]
+
+
+def _behavior():
+    bp = PlumeMapBehaviorParams(detection=DetectionParams(threshold=1.0, lambda_s=2.0), reacquire_max_duration=60.0,
+                                max_duration=30.0, min_probability=0.0)
+    return PlumeMapBehavior(bp)
+
+
+def test_behavior_is_inactive_until_reacquire_has_failed_then_steers_to_the_most_likely_source():
+    b = _behavior()
+    s = lambda t, c=0.0, x=60.0, y=-10.0: Sensing(t, x, y, 0.0, 2.0, 0.0, c)  # noqa: E731
+    assert not b.step(s(0.0)).active  # no detection yet: nothing to go back to
+    for k in range(1, 20):
+        assert not b.step(s(0.1 * k, c=10.0 if k % 3 == 0 else 0.0, x=30.0 + 0.2 * k, y=0.0)).active
+    t_last = 1.8
+    t = 2.0
+    while t <= t_last + 62.0:  # λ + Reacquire's max_duration: still Reacquire's turn
+        assert not b.step(s(t)).active
+        t = round(t + 0.1, 10)
+    cmd = b.step(s(t))
+    assert cmd.active and cmd.behavior == "plume_map" and b.phase == "guide"
+    gx, gy, _ = b.map.most_likely_source()
+    assert cmd.heading == pytest.approx(math.atan2(gy + 10.0, gx - 60.0))
+    while t <= t_last + 62.0 + 30.0:
+        t = round(t + 0.1, 10)
+        last = b.step(s(t))
+    assert not last.active and b.phase == "done"  # time bound: Find-Plume resumes
+
+
+def test_behavior_yields_to_a_new_detection():
+    b = _behavior()
+    b.step(Sensing(0.0, 30.0, 0.0, 0.0, 2.0, 0.0, 10.0))
+    assert b.step(Sensing(70.0, 60.0, 0.0, 0.0, 2.0, 0.0, 0.0)).active
+    assert not b.step(Sensing(70.1, 60.0, 0.0, 0.0, 2.0, 0.0, 10.0)).active
+    assert not b.step(Sensing(70.2, 60.0, 0.0, 0.0, 2.0, 0.0, 0.0)).active  # a fresh loss of contact
+
+
+def test_behavior_waits_for_a_confident_map():
+    b = PlumeMapBehavior(PlumeMapBehaviorParams(min_probability=0.99))
+    b.step(Sensing(0.0, 30.0, 0.0, 0.0, 2.0, 0.0, 10.0))
+    assert not b.step(Sensing(70.0, 60.0, 0.0, 0.0, 2.0, 0.0, 0.0)).active
