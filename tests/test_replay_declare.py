@@ -48,8 +48,10 @@ def test_declare_node_fed_by_replay_publishes_the_recorded_point(ros_context, ro
     while probe.count_subscribers("/cpt/lcdp") == 0:
         assert time.monotonic() - t0 < 30 and node.poll() is None
         ex.spin_once(timeout_sec=0.05)
-    replay = subprocess.run([sys.executable, "-m", "cpt_bringup.cli.main", "replay", str(BAG), "--rate", "0",
-                             "--topics", "/cpt/lcdp", "--domain", str(ros_domain), "--delay", "1.0"],
+    # a finite rate: at "as fast as possible" a loaded subscriber can fall behind the replayer's
+    # keep-last history and lose the first LCDPs, which changes the SIZ_T window
+    replay = subprocess.run([sys.executable, "-m", "cpt_bringup.cli.main", "replay", str(BAG), "--rate", "100",
+                             "--topics", "/cpt/lcdp", "--domain", str(ros_domain), "--delay", "2.0"],
                             capture_output=True, text=True, timeout=120, env=procs.ros_env(ros_domain))
     assert replay.returncode == 0, replay.stderr
     t1 = time.monotonic()
