@@ -288,6 +288,7 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
     domain = pick_domain() if domain is None else domain
     if record:
         _check_bag_path(record)
+    _check_layers(scenario)
     g = Graph(scenario, seed, run_dir, domain, lockstep, realtime, True, list(remaps or []), discovery_timeout,
               record)
     obs = None
@@ -342,6 +343,13 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
         (run_dir / "exit_codes.json").write_text(json.dumps(codes, indent=2) + "\n")
 
 
+def _check_layers(scenario: dict) -> None:
+    extra = [b for b in P.behaviors_for(scenario) if b not in BEHAVIORS]
+    if extra:
+        raise CptError(f"the graph has no node for {', '.join(extra)} yet; run this scenario with "
+                       "`cpt mission` / `cpt montecarlo`")
+
+
 def _check_bag_path(path: str) -> None:
     p = Path(path)
     if p.suffix != ".mcap":
@@ -361,6 +369,7 @@ def run_no_sim(scenario: dict, args) -> int:
     domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
     run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"vehicle-{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=True)
+    _check_layers(scenario)
     g = Graph(scenario, args.seed, run_dir, domain, lockstep=False, sim=False, remaps=list(args.remap))
     say = (lambda m: print(m, file=sys.stderr)) if args.json else print
     obs = None

@@ -144,3 +144,25 @@ def test_visit_declared_takes_one_picture_and_reports_the_verdict():
     r2 = run_mission(verify, 2)
     assert r2["error_m"] > 4.0 and r2["verified"] is False  # the source is not under the camera
     assert run_mission(load_scenario("paper"), 5)["verified"] is None  # the paper never visits
+
+
+def test_rocks_block_the_vehicle_in_the_obstacles_scenario():
+    """Rocks are applied to the vehicle each tick: the true track never enters one."""
+    import numpy as np
+
+    from cpt_sim.core.obstacles import contains
+
+    m = Mission(load_scenario("obstacles"), 1, trace=True)
+    r = m.run()
+    x, y = np.array(m.trace.x), np.array(m.trace.y)
+    for rock in m.field.obstacles.rocks:
+        assert not np.any(contains(rock.shape, x, y)), rock
+    assert r["collisions"] == m.field.collisions
+    assert run_mission(load_scenario("paper"), 1)["collisions"] == 0
+
+
+def test_bad_obstacle_spec_is_a_one_line_scenario_error():
+    from cpt_bringup.core.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match="obstacles"):
+        load_scenario("paper", ["obstacles=[{kind: rock, center: [1, 2], radius: -1}]"])

@@ -22,19 +22,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpt_behaviors.core.arbiter import Arbiter, ArbiterParams
+from cpt_behaviors.core.avoid_obstacle import AvoidObstacle, SonarScan
 from cpt_behaviors.core.declare_source import DeclareSource
 from cpt_behaviors.core.find_plume import FindPlume
 from cpt_behaviors.core.maintain_plume import MaintainPlume
+from cpt_behaviors.core.plume_map import PlumeMapBehavior
 from cpt_behaviors.core.reacquire_plume import ReacquirePlume
 from cpt_behaviors.core.types import Sensing
 from cpt_behaviors.core.wire import sensing_over_wire
 from cpt_bringup.core import params as P
 from cpt_declare.core.methods import make_declarator
+from cpt_sim.core.obstacles import ObstacleField, sonar_scan
 from cpt_sim.core.scoring import Scorer
 from cpt_sim.core.verification import CameraTrigger, take_picture
 from cpt_sim.core.world import World
 
-#: behaviors of the in-process runner, low -> high priority (the arbiter's default order)
+#: behaviors of the paper scenario, low -> high priority (the arbiter's order); a scenario may add
+#: plume_map (behaviors.plume_map.enabled) and avoid_obstacle (obstacles present): P.behaviors_for
 BEHAVIORS = ("find_plume", "maintain_plume", "reacquire_plume", "declare_source")
 
 
@@ -69,7 +73,15 @@ class Mission:
         self.maintain = MaintainPlume(bp["maintain_plume"])
         self.reacquire = ReacquirePlume(bp["reacquire_plume"])
         self.declare_layer = DeclareSource(bp["declare_source"])
-        self.arbiter = Arbiter(ArbiterParams.from_order(BEHAVIORS))
+        self.layers = P.behaviors_for(scenario)
+        self.plume_map = PlumeMapBehavior(bp["plume_map"]) if "plume_map" in self.layers else None
+        self.avoid = AvoidObstacle(bp["avoid_obstacle"]) if "avoid_obstacle" in self.layers else None
+        self.field = None
+        if scenario["obstacles"]:
+            # its own stream, so obstacles never change the plume of the same seed
+            self.field = ObstacleField(P.obstacles(scenario), np.random.default_rng([self.seed, 8]))
+            self.sonar = P.sonar_params(scenario)
+        self.arbiter = Arbiter(ArbiterParams.from_order(self.layers))
         self.declarator = make_declarator(scenario["declare"]["method"], P.declare_params(scenario))
         self.scorer = Scorer(P.scoring_params(scenario), t0=self.t0)
         self.camera = CameraTrigger(P.camera_params(scenario))
@@ -96,6 +108,13 @@ class Mission:
         if self.camera.check(t, truth.x, truth.y, self.scorer.declaration):
             self.verify_source()
         commands = [self.find.step(s), self.maintain.step(s), self.reacquire.step(s), self.declare_layer.step(s)]
+        if self.plume_map is not None:
+            commands.append(self.plume_map.step(s))
+        if self.avoid is not None:
+            ranges = sonar_scan(self.field.obstacles, truth.x, truth.y, truth.yaw, self.sonar)
+            scan = SonarScan(self.sonar.angle_min, self.sonar.angle_increment, tuple(ranges.tolist()),
+                             self.sonar.range_max)
+            commands.append(self.avoid.step(s, scan))
         if self.declare_layer.mission_complete:
             self.scorer.complete(t)
         lcdp = self.maintain.pop_lcdp()
@@ -106,6 +125,8 @@ class Mission:
                 self.trace.lcdps.append((lcdp.t_last, lcdp.x, lcdp.y))
             new_declaration = self.declarator.add_lcdp(lcdp, t=t)
         result = self.arbiter.step(t, commands, yaw=s.yaw)
+        if self.avoid is not None:
+            self.avoid.notify_command(result.command)
         if self.trace is not None:
             self.trace.t.append(t)
             self.trace.x.append(truth.x)
@@ -121,7 +142,16 @@ class Mission:
             return False
         self.world.set_command(result.command.heading, result.command.speed)
         self.world.advance(self.period)
+        if self.field is not None:
+            self.apply_obstacles(truth.x, truth.y)
         return True
+
+    def apply_obstacles(self, x0: float, y0: float) -> None:
+        """Rocks block and kelp slows/traps the move of the last tick (a per-tick correction)."""
+        st = self.world.vehicle_state()
+        m = self.field.constrain(x0, y0, st.x, st.y, st.yaw, self.period)
+        if (m.x, m.y) != (st.x, st.y):
+            self.world.correct_pose(m.x, m.y, (m.x - x0) / self.period, (m.y - y0) / self.period)
 
     def verify_source(self) -> None:
         """Source-Verification at the declared point (Sec. V): one frame, the fuzzy verdict."""
@@ -140,6 +170,7 @@ class Mission:
         out = self.scorer.result(self.lcdp_count, self.seed)
         out["method"] = self.scenario["declare"]["method"]
         out["verified"] = self.verified
+        out["collisions"] = self.field.collisions if self.field is not None else 0
         return out
 
 

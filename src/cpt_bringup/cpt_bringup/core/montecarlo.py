@@ -26,7 +26,7 @@ PAPER_TABLE_I = {
 }
 
 CSV_FIELDS = ["index", "seed", "outcome", "declared_x", "declared_y", "error_m", "dx_m", "dy_m",
-              "downflow_m", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "wall_s"]
+              "downflow_m", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "verified", "collisions", "wall_s"]
 
 
 def mission_seeds(seed: int, runs: int) -> list[int]:
@@ -77,6 +77,8 @@ def summarise(results: list[dict], wall_s: float) -> dict:
         "mean_t_d_s": _mean([r["t_d_s"] for r in succ]),
         "mean_t_mission_s": _mean([r["t_mission_s"] for r in succ]),
         "mean_error_declared_m": _mean([r["error_m"] for r in results if r["declared"] is not None]),
+        "collisions": sum(int(r.get("collisions") or 0) for r in results),
+        "verified": sum(r.get("verified") is True for r in results),
         "wall_s": wall_s,
     }
 

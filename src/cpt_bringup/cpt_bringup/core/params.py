@@ -9,9 +9,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from cpt_behaviors.core.avoid_obstacle import AvoidObstacleParams
 from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.find_plume import FindPlumeParams
 from cpt_behaviors.core.maintain_plume import MaintainPlumeParams
+from cpt_behaviors.core.plume_map import PlumeMapBehaviorParams, PlumeMapParams
 from cpt_behaviors.core.reacquire_plume import ReacquirePlumeParams
 from cpt_behaviors.core.types import DetectionParams
 from cpt_declare.core.methods import DeclareParams
@@ -60,7 +62,13 @@ def behavior_params(s: dict) -> dict:
     b = s["behaviors"]
     det = detection_params(s)
     (x0, x1), (y0, y1) = s["area"]["x"], s["area"]["y"]
+    pm = b["plume_map"]
     return {
+        "plume_map": _fill(PlumeMapBehaviorParams, pm, detection=det,
+                           map=_fill(PlumeMapParams, pm, x_min=x0, x_max=x1, y_min=y0, y_max=y1),
+                           reacquire_max_duration=b["reacquire_plume"]["max_duration"]),
+        "avoid_obstacle": _fill(AvoidObstacleParams, b["avoid_obstacle"],
+                                speed_over_ground=s["vehicle"]["speed_mode"] == "ground"),
         "find_plume": _fill(FindPlumeParams, b["find_plume"], x_min=x0, x_max=x1, y_min=y0, y_max=y1),
         "maintain_plume": _fill(MaintainPlumeParams, b["maintain_plume"], detection=det),
         "reacquire_plume": _fill(ReacquirePlumeParams, b["reacquire_plume"], detection=det),
@@ -107,3 +115,26 @@ def camera_params(s: dict) -> CameraTriggerParams:
     c = s["camera"]
     return CameraTriggerParams(enabled=bool(s["mission"]["visit_declared"]), trigger_radius=c["trigger_radius"],
                                settle_s=c["settle_s"], turbidity=c["turbidity"])
+
+
+def behaviors_for(s: dict) -> tuple[str, ...]:
+    """The behavior layers of this scenario, low -> high priority (the arbiter's inputs)."""
+    names = ["find_plume", "maintain_plume", "reacquire_plume"]
+    if s["behaviors"]["plume_map"]["enabled"]:
+        names.append("plume_map")
+    names.append("declare_source")
+    if s["obstacles"]:
+        names.append("avoid_obstacle")
+    return tuple(names)
+
+
+def obstacles(s: dict):
+    from cpt_sim.core.obstacles import parse_obstacles
+
+    return parse_obstacles(s["obstacles"])
+
+
+def sonar_params(s: dict):
+    from cpt_sim.core.obstacles import SonarParams
+
+    return _fill(SonarParams, s["sensors"]["sonar"])

@@ -38,6 +38,16 @@ def plot_mission(mission, path: str) -> None:
     if zone.declared:
         ax.add_patch(Rectangle((zone.x_min, zone.y_min), zone.x_max - zone.x_min, zone.y_max - zone.y_min,
                                fill=False, ec="m", lw=1.5, label=f"SIZ_T ({zone.diameter:.1f} m)"))
+    if mission.field is not None:
+        from matplotlib.patches import Circle, Polygon
+
+        for kind, items, colour in (("rock", mission.field.obstacles.rocks, "saddlebrown"),
+                                    ("kelp", mission.field.obstacles.kelp, "seagreen")):
+            for ob in items:
+                sh = ob.shape
+                patch = (Circle((sh.x, sh.y), sh.r) if hasattr(sh, "r") else Polygon(np.asarray(sh.vertices)))
+                patch.set(fc=colour, alpha=0.35, ec=colour)
+                ax.add_patch(patch)
     sx, sy = s["source"]
     ax.plot(sx, sy, "k*", ms=16, label="true source")
     ax.plot(*s["home"], "ks", ms=9, label="home")

@@ -252,6 +252,14 @@ def _check_consistency(s: dict) -> None:
         lo, hi = area[axis]
         if not lo < hi:
             raise ScenarioError(f"area.{axis}: expected [min, max] with min < max, got {area[axis]}")
+    if not isinstance(s["obstacles"], list):
+        raise ScenarioError(f"obstacles: expected a list (see the obstacles scenario), got {s['obstacles']!r}")
+    try:
+        from cpt_sim.core.obstacles import parse_obstacles
+
+        parse_obstacles(s["obstacles"])
+    except ValueError as exc:
+        raise ScenarioError(str(exc).splitlines()[0]) from None
     for key in ("source", "home"):
         if not _inside(area, s[key]):
             raise ScenarioError(f"{key}: {s[key]} lies outside the area x={area['x']}, y={area['y']}")

@@ -33,6 +33,7 @@ sensors:
   fluorometer: {rate: 1.2, noise_std: 0.0}   # chosen: 1.2 Hz, an in-situ fluorometer's ~1 Hz response (the paper notes the sample rate shapes detections); with it SIZ_T reproduces Table I (10 Hz detects nearly every filament: error ~1 m, T_D ~55 s); noise-free like the paper's binary detector
   current: {rate: 10.0, noise_std: 0.1}      # paper: additive white Gaussian noise on the measured flow; std chosen 0.1 m/s (5 % of the mean)
   nav: {rate: 10.0, noise_std: 0.0}          # chosen: ideal navigation (the paper assumes known positions)
+  sonar: {angle_min: -1.5708, angle_max: 1.5708, angle_increment: 0.05236, range_min: 0.5, range_max: 30.0}  # chosen: forward-looking +-90 deg in 3 deg beams out to 30 m (hard obstacles only)
 
 behaviors:                # angles in rad (REP-103), speeds m/s over ground, times s
   threshold: 1.0          # chosen: binary detector, concentration > threshold (Sec. III-A); 1.0 is far below a filament's core (~1e9) so the plume's extent barely depends on it
@@ -56,10 +57,34 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     max_duration: 60.0    # chosen: casting bounded to 60 s (~100 m of cloverleaf path plus turns), then Find-Plume
     speed: 2.0            # chosen: as tracing
     flow_tau: 2.0         # chosen: as find_plume
+  plume_map:              # Construct-Plume-Map (Farrell, Pang & Li 2003 HMM); off in the paper's evaluation
+    enabled: false        # paper: "the current test runs ... evaluate Find-Plume", so a failed Reacquire reverts to Find-Plume
+    cell: 2.5             # chosen: 40 x 40 cells over the area, ~300 us per update
+    spread: 1.0           # chosen: odor spread (diffusion) of the transitions, m^2/s
+    p_detect: 0.1         # chosen: P(detection | odor in the vehicle's cell) per 0.1 s tick: intermittent plume
+    p_false: 0.002        # chosen: P(detection | no odor): a rare false alarm
+    window: 60.0          # chosen: s of detection history the source-likelihood (backward) pass uses
+    evidence_weight: 0.1  # chosen: tempering of the per-tick evidence (ticks are correlated)
+    max_duration: 90.0    # chosen: s the vehicle heads for the most likely source before Find-Plume resumes
+    min_probability: 0.05 # chosen: the most likely region must hold this much probability to be used
+    goal_radius: 5.0      # chosen: m, the region counts as reached within 5 m
+    speed: 2.0            # chosen: as tracing
+  avoid_obstacle:         # Avoid-Obstacle (Li & Carter 2006); active only when the scenario has obstacles
+    safety_distance: 8.0  # chosen: m, a sonar contact this close ahead takes over
+    release_distance: 12.0  # chosen: m, hysteresis before handing back
+    clearance: 3.0        # chosen: m, corridor half-width kept free (vehicle turn radius + margin)
+    stuck_window: 4.0     # chosen: s over which progress over ground is judged
+    progress_ratio: 0.5   # chosen: stuck if less than half the expected progress was made...
+    min_expected_speed: 0.5  # chosen: ...while at least 0.5 m/s of progress was commanded (drift from the measured current accounted for)
+    escape_duration: 12.0 # chosen: s of the escape manoeuvre (back out, then around)
+    escape_speed: 2.0     # chosen: m/s during the escape
+    soft_radius: 10.0     # chosen: m, a stuck point becomes a virtual obstacle this big (kelp bed)
   declare_source:
     declared_radius: 1.0  # chosen: the declared point counts as visited within 1 m (mission.visit_declared), inside the camera's ~2 m footprint
     speed: 3.0            # chosen: transit home without sensing needs, faster than tracing
     dwell_s: 3.0          # chosen: hold 3 s over the declared point when visiting it (the camera fires after 1 s)
+
+obstacles: []           # paper: open water; see the `obstacles` scenario for the schema (rocks, kelp)
 
 declare:
   method: siz_t         # paper: SIZ_T (Eqs. 1-3); joe2005 = Farrell 2005 rule; refined = cpt's improvement

@@ -172,6 +172,19 @@ class World:
         """Latest (sample-and-hold) sensor values with their stamps, at mission time ``t``."""
         return sensors_mod.readings_from(self.FS)
 
+    def correct_pose(self, x: float, y: float, vx: float, vy: float) -> None:
+        """Move the true vehicle to (x, y) m with ground velocity (vx, vy) m/s, once per control tick.
+
+        The obstacle model (:mod:`cpt_sim.core.obstacles`) corrects the kernel's free motion after each
+        tick; the navigation reading moves with the vehicle (its noise offset is kept).
+        """
+        FS = self.FS
+        dx, dy = x - FS[kn.F_VX_], y - FS[kn.F_VX_ + 1]
+        FS[kn.F_VX_], FS[kn.F_VX_ + 1] = x, y
+        FS[kn.F_VX_ + 4], FS[kn.F_VX_ + 5] = vx, vy
+        FS[kn.F_RD + kn.RD_NAV] += dx
+        FS[kn.F_RD + kn.RD_NAV + 1] += dy
+
     def vehicle_state(self) -> VehicleState:
         """True (x, y, yaw, vx, vy): m, rad ENU, ground velocity m/s."""
         s = self.FS[kn.F_VX_: kn.F_VX_ + 6].tolist()
