@@ -41,8 +41,8 @@ def plot_mission(mission, path: str) -> None:
     if mission.field is not None:
         from matplotlib.patches import Circle, Polygon
 
-        for kind, items, colour in (("rock", mission.field.obstacles.rocks, "saddlebrown"),
-                                    ("kelp", mission.field.obstacles.kelp, "seagreen")):
+        for items, colour in ((mission.field.obstacles.rocks, "saddlebrown"),
+                              (mission.field.obstacles.kelp, "seagreen")):
             for ob in items:
                 sh = ob.shape
                 patch = (Circle((sh.x, sh.y), sh.r) if hasattr(sh, "r") else Polygon(np.asarray(sh.vertices)))
