@@ -306,8 +306,11 @@ def declare_io_parameters(node: Node) -> dict:
     }
 
 
-def run_node(factory: Callable[[], Node], args=None) -> int:
-    """init → construct → spin → clean shutdown on SIGINT/SIGTERM; one-line errors, no traceback."""
+def run_node(factory: Callable[[], Node], args=None, body: Callable | None = None) -> int:
+    """init → construct → spin → clean shutdown on SIGINT/SIGTERM; one-line errors, no traceback.
+
+    ``body(node, executor) -> int`` replaces the plain spin (the simulator runs its own loop).
+    """
     rclpy.init(args=args)
     node = None
     code = 0
@@ -315,7 +318,10 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
         node = factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        if body is None:
+            executor.spin()
+        else:
+            code = body(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -30,7 +30,15 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Empty, Header, String
 
 from cpt_behaviors.core.wire import from_ns, ns_to_stamp, quaternion_from_yaw, stamp_to_ns, to_ns
-from cpt_behaviors.nodes.common import LATCHED, RELIABLE, Diagnostics, declare_dataclass, freeze_parameters, msg_ns
+from cpt_behaviors.nodes.common import (
+    LATCHED,
+    RELIABLE,
+    Diagnostics,
+    declare_dataclass,
+    freeze_parameters,
+    msg_ns,
+    run_node,
+)
 from cpt_interfaces.msg import Concentration, GuidanceCommand, Lcdp
 from cpt_sim.core.params import WorldParams
 from cpt_sim.core.scoring import Scorer, ScoringParams
@@ -236,33 +244,15 @@ class SimNode(Node):
         return not self.scorer.finished(t)
 
 
-def main(args=None) -> int:
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+def _run(node: SimNode, executor) -> int:
+    out = node.run(executor)
+    while rclpy.ok():  # keep the latched result and diagnostics available until shut down
+        executor.spin_once(timeout_sec=0.1)
+    return 1 if out.get("error") else 0
 
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        out = node.run(executor)
-        while rclpy.ok():  # keep the latched result and diagnostics available until shut down
-            executor.spin_once(timeout_sec=0.1)
-        return 1 if out.get("error") else 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    except SystemExit as exc:
-        if isinstance(exc.code, str):
-            print(exc.code, file=sys.stderr)
-            return 2
-        return int(exc.code or 0)
-    finally:
-        try:
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-        except KeyboardInterrupt:
-            pass
+
+def main(args=None) -> int:
+    return run_node(SimNode, args, body=_run)
 
 
 if __name__ == "__main__":
