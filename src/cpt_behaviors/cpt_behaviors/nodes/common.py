@@ -34,6 +34,28 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=
 #: latched state (declared source, active behavior): late joiners get the last value
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+def lean_for_lockstep(node: Node) -> int:
+    """Drop what a lockstep simulation never uses from a node's wait set; returns how many.
+
+    rclpy rebuilds the wait set from every entity on each wake-up, and a lockstep tick wakes every
+    node several times, so entities cost ticks (measured: ~20 % more ticks per second without
+    them). Removed: the QoS-event handlers of the endpoints (every endpoint is cpt's own) and the
+    parameter/type-description services (parameters are frozen at start-up and written in the run
+    folder's params files). Never done outside lockstep: on a vehicle both are worth their cost.
+    """
+    n = 0
+    for endpoint in [*node.publishers, *node.subscriptions]:
+        for h in endpoint.event_handlers:
+            node.remove_waitable(h)
+            h.destroy()
+            n += 1
+        endpoint.event_handlers = []  # so destroy_node does not remove them a second time
+    services = list(node.services)
+    for srv in services:
+        node.destroy_service(srv)
+    return n + len(services)
+
+
 _FIELD_DOC = re.compile(r"^\s{0,8}([a-z_][a-z0-9_, ]*) : (.+)$")
 
 
@@ -316,12 +338,27 @@ def run_node(factory: Callable[[], Node], args=None, body: Callable | None = Non
     code = 0
     try:
         node = factory()
+        if getattr(node, "lockstep", False):
+            lean_for_lockstep(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        if body is None:
-            executor.spin()
-        else:
-            code = body(node, executor)
+        import os
+
+        prof_dir = os.environ.get("CPT_PROFILE_DIR")  # developer aid: per-node cProfile dumps
+        if prof_dir:
+            import cProfile
+
+            prof = cProfile.Profile()
+            prof.enable()
+        try:
+            if body is None:
+                executor.spin()
+            else:
+                code = body(node, executor)
+        finally:
+            if prof_dir:
+                prof.disable()
+                prof.dump_stats(os.path.join(prof_dir, f"{node.get_name()}.prof"))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:
