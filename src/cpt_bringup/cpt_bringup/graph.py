@@ -146,8 +146,12 @@ class Graph:
             args = [procs.executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
                     "--params-file", str(pfile), *remap_args]
             fh = open(log, "w")  # noqa: SIM115 - owned by the child for its lifetime
+            # the recorder only observes: at a lower CPU priority it records in the graph's idle gaps
+            # (its reliable history absorbs the lag) instead of taking turns with the lockstep nodes
+            nice = (lambda: os.nice(10)) if spec is RECORDER else None
             self.procs[spec.key] = subprocess.Popen(args, env=self.env(), stdout=fh, stderr=subprocess.STDOUT,
-                                                    stdin=subprocess.DEVNULL, start_new_session=True)
+                                                    stdin=subprocess.DEVNULL, start_new_session=True,
+                                                    preexec_fn=nice)
         (self.run_dir / "pids.json").write_text(json.dumps({k: p.pid for k, p in self.procs.items()}) + "\n")
 
     def dead(self) -> list[str]:

@@ -29,8 +29,9 @@ from cpt_behaviors.core.types import Command, Sensing
 from cpt_behaviors.core.wire import from_ns, ns_to_stamp, stamp_to_ns, yaw_from_quaternion
 from cpt_interfaces.msg import Concentration, GuidanceCommand
 
-#: reliable, keep-last: what sensor drivers and commands publish with, and lockstep consumers use
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: reliable, keep-last 100: what sensor drivers and commands publish with and lockstep consumers use;
+#: 100 ticks of history let a slower reader (the recorder at low priority) lag without losing samples
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: latched state (declared source, active behavior): late joiners get the last value
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

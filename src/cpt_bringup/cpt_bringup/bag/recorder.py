@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 from collections.abc import Iterable
 
+from rclpy.event_handler import SubscriptionEventCallbacks
+
 from . import qos as qos_mod
 from .writer import BagWriter
 
@@ -71,8 +73,11 @@ class Recorder:
             type_hash = next((str(i.topic_type_hash) for i in infos if i.topic_type == type_name), None)
             self.writer.add_topic(name, type_name, offers, type_hash=type_hash or None)
             request = qos_mod.to_rclpy(qos_mod.adapt_request_to_offers(offers, self.depth))
+            # no QoS-event handlers: the request is adapted to the offers, and rclpy would add each
+            # handler to the wait set on every wake-up of a node that wakes for every message
             self._subs[name] = self.node.create_subscription(
-                cls, name, lambda data, topic=name: self._on_message(topic, data), request, raw=True)
+                cls, name, lambda data, topic=name: self._on_message(topic, data), request, raw=True,
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
             self.node.get_logger().info(f"recording {name} [{type_name}]")
             added.append(name)
         return added

@@ -41,14 +41,16 @@ def run(quick: bool) -> dict:
             runs.append(r)
             return r["wall_s"]
 
-        overhead = measure_record_overhead(wall, repeats=1)
-        plain = runs[0]
+        repeats = 1 if quick else 2
+        overhead = measure_record_overhead(wall, repeats=repeats)
+        plain = min(runs[:repeats], key=lambda r: r["wall_s"])
+        recorded = min(runs[repeats:], key=lambda r: r["wall_s"])
         sim_s = t_mission
         return {
             "graph_realtime_factor": sim_s / plain["wall_s"],
             "record_overhead": overhead,
             "graph_mission_sim_s": sim_s,
             "graph_mission_wall_s": plain["wall_s"],
-            "graph_recorded_wall_s": runs[1]["wall_s"],
+            "graph_recorded_wall_s": recorded["wall_s"],
             "graph_ticks_per_s": sim_s / float(scenario["mission"]["control_period"]) / plain["wall_s"],
         }
