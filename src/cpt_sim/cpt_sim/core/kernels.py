@@ -57,6 +57,9 @@ N_P = 32
 # ---- integer parameters IP ---------------------------------------------------------------
 IP_FLOW_EVERY = 0    # steps between flow updates
 IP_SUBSTEPS = 1      # interior Euler steps per flow update
+#: cell Péclet number |u|Δ/(½K) above which the interior advection is upwinded (see grid_step);
+#: 8 = |u| > 8 m/s on the default grid (Δ = 5 m, K = 10), far above the paper's 2 m/s flow
+PECLET_MAX = 8.0
 IP_DISP_EVERY = 2    # steps between Brownian increments of the filaments
 IP_CONC_EVERY = 3    # sensor periods, steps
 IP_CUR_EVERY = 4
@@ -196,10 +199,23 @@ def grid_step(G, W, Kx, Ky, dx, dy, h):
             vw = G[1, i - 1, j]
             vn = G[1, i, j + 1]
             vs = G[1, i, j - 1]
-            W[0, i - 1, j - 1] = (-u * (ue - uw) * i2dx - v * (un - us) * i2dy
-                                  + kx * (ue - 2.0 * u + uw) + ky * (un - 2.0 * u + us))
-            W[1, i - 1, j - 1] = (-u * (ve - vw) * i2dx - v * (vn - vs) * i2dy
-                                  + kx * (ve - 2.0 * v + vw) + ky * (vn - 2.0 * v + vs))
+            # centred advection (the model's scheme) while the cell Péclet number |u|Δ/(½K) stays
+            # below PECLET_MAX; donor-cell (upwind) beyond it, where centred differences of the
+            # nonlinear term grow without bound (a strong meander gust blew ~0.4 % of 1000 s runs up)
+            if abs(u) > PECLET_MAX * kx * dx:
+                dux = (u - uw) / dx if u > 0.0 else (ue - u) / dx
+                dvx = (v - vw) / dx if u > 0.0 else (ve - v) / dx
+            else:
+                dux = (ue - uw) * i2dx
+                dvx = (ve - vw) * i2dx
+            if abs(v) > PECLET_MAX * ky * dy:
+                duy = (u - us) / dy if v > 0.0 else (un - u) / dy
+                dvy = (v - vs) / dy if v > 0.0 else (vn - v) / dy
+            else:
+                duy = (un - us) * i2dy
+                dvy = (vn - vs) * i2dy
+            W[0, i - 1, j - 1] = (-u * dux - v * duy + kx * (ue - 2.0 * u + uw) + ky * (un - 2.0 * u + us))
+            W[1, i - 1, j - 1] = (-u * dvx - v * dvy + kx * (ve - 2.0 * v + vw) + ky * (vn - 2.0 * v + vs))
     for i in range(1, nx - 1):
         for j in range(1, ny - 1):
             G[0, i, j] += h * W[0, i - 1, j - 1]
