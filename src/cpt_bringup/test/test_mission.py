@@ -141,8 +141,8 @@ def test_visit_declared_takes_one_picture_and_reports_the_verdict():
     verify = load_scenario("verify")
     r5 = run_mission(verify, 5)
     assert r5["verified"] is True  # declared 1.6 m from the source: in the camera's view
-    r2 = run_mission(verify, 2)
-    assert r2["error_m"] > 4.0 and r2["verified"] is False  # the source is not under the camera
+    r3 = run_mission(verify, 3)
+    assert r3["error_m"] > 2.2 and r3["verified"] is False  # 2.4 m off: the source is not under the camera
     assert run_mission(load_scenario("paper"), 5)["verified"] is None  # the paper never visits
 
 
