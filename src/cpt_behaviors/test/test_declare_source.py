@@ -67,3 +67,28 @@ def test_later_declarations_are_ignored_and_nan_rejected():
     assert ds.declared == (1.0, 2.0)
     ds.reset()
     assert ds.declared is None and ds.phase == "idle"
+
+
+def test_visit_reaches_a_point_closer_than_the_turn_radius():
+    """A vehicle with a 1 rad/s yaw-rate limit at 3 m/s turns on a 3 m radius; the layer slows down
+    near the declared point so it still arrives within the 1 m radius instead of orbiting it."""
+    import math
+
+    from cpt_behaviors.core.declare_source import DeclareSource, DeclareSourceParams
+    from cpt_behaviors.core.types import Sensing
+
+    layer = DeclareSource(DeclareSourceParams(visit_declared=True, declared_radius=1.0, speed=3.0, dwell_s=1.0))
+    layer.on_declared(0.0, 0.0)
+    x, y, yaw, t, dt = 1.5, 0.0, math.pi / 2, 0.0, 0.1  # beside the point, heading past it
+    phases = set()
+    for _ in range(600):
+        cmd = layer.step(Sensing(t, x, y, yaw, 0.0, 0.0, 0.0))
+        phases.add(layer.phase)
+        err = (cmd.heading - yaw + math.pi) % (2 * math.pi) - math.pi
+        yaw += max(-1.0 * dt, min(1.0 * dt, err))
+        x += cmd.speed * math.cos(yaw) * dt
+        y += cmd.speed * math.sin(yaw) * dt
+        t += dt
+        if layer.phase == "to_home":
+            break
+    assert "at_declared" in phases and layer.phase == "to_home"

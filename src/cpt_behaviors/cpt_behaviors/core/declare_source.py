@@ -82,10 +82,13 @@ class DeclareSource:
             return Command(NAME, False)
         if self.phase == "to_declared":
             dx, dy = self.declared
-            if math.hypot(dx - s.x, dy - s.y) <= p.declared_radius:
+            dist = math.hypot(dx - s.x, dy - s.y)
+            if dist <= p.declared_radius:
                 self.phase, self._t_arrived = "at_declared", s.t
             else:
-                return Command(NAME, True, heading_to(s.x, s.y, dx, dy), p.speed)
+                # slow down on the last metres: at full speed the turn radius (speed / yaw rate) can
+                # exceed the arrival radius and the vehicle would orbit the point for ever
+                return Command(NAME, True, heading_to(s.x, s.y, dx, dy), min(p.speed, max(0.5, dist)))
         if self.phase == "at_declared":
             if s.t - self._t_arrived < p.dwell_s:
                 return Command(NAME, True, s.yaw, 0.0)  # hold over the point: the camera's picture
