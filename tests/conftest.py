@@ -15,7 +15,9 @@ def _next_domain() -> int:
     # `make test` gives each run its own ROS_DOMAIN_ID; tests step away from it so graph tests in
     # one run never see each other either. Fast DDS accepts 0..232; stay in 110..229.
     base = int(os.environ.get("ROS_DOMAIN_ID", "110"))
-    return 110 + (base - 110 + 7 * next(_counter) + os.getpid()) % 120
+    domain = 110 + (base - 110 + 7 * next(_counter) + os.getpid()) % 120
+    assert 110 <= domain <= 229  # never the launcher's 1..100, never past Fast DDS's 232
+    return domain
 
 
 @pytest.fixture

@@ -22,6 +22,8 @@ class PointVehicle:
 
     def apply(self, cmd: Command, dt: float) -> None:
         if cmd.active:
+            # every closed-loop test also checks that no behavior ever bids a non-finite command
+            assert math.isfinite(cmd.heading) and math.isfinite(cmd.speed) and cmd.speed >= 0.0, cmd
             err = wrap_angle(cmd.heading - self.yaw)
             lim = self.max_turn_rate * dt
             self.yaw = wrap_angle(self.yaw + max(-lim, min(lim, err)))

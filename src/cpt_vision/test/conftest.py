@@ -20,7 +20,10 @@ def _plume(origin, heading, length):
 @pytest.fixture(scope="session")
 def frame_with_source():
     fil = _plume((SOURCE.x, SOURCE.y), 0.3 + 0.2, 8.0)
-    return render(CAM, POSE, SOURCE, fil, 8.3e8, np.random.default_rng(1), turbidity=0.2)
+    out = render(CAM, POSE, SOURCE, fil, 8.3e8, np.random.default_rng(1), turbidity=0.2)
+    assert out.image.shape == (CAM.height, CAM.width, 3) and out.image.dtype == np.uint8
+    assert out.source_mask.any(), "the fixture must show the source"
+    return out
 
 
 @pytest.fixture(scope="session")
