@@ -79,9 +79,11 @@ def _read(log: Path) -> str:
 
 def test_launch_reports_missing_graph_with_names(ros_domain, tmp_path):
     """A graph that cannot complete names what is missing instead of hanging."""
-    r = _cpt(["launch", "--seed", "1", "--run-dir", str(tmp_path / "r"), "--discovery-timeout", "0.5"], ros_domain)
+    # the guidance moved to another name in every node: /cpt/guidance can never be matched
+    r = _cpt(["launch", "--seed", "1", "--run-dir", str(tmp_path / "r"), "--discovery-timeout", "3",
+              "--remap", "/cpt/guidance:=/nowhere"], ros_domain)
     assert r.returncode == 1
-    assert "missing" in r.stderr and "Traceback" not in r.stderr
+    assert "missing" in r.stderr and "/cpt/guidance" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_launch_rejects_bad_arguments_in_one_line(ros_domain):
