@@ -11,6 +11,14 @@ guidance for tick k has arrived; ``lockstep_guard`` wall seconds without it is a
 naming the silent arbiter. Free-running: the world advances at ``realtime_factor`` x wall time
 and follows the latest guidance (stop if it is older than ``guidance_timeout`` s).
 The clock starts with the plume spin-up, so mission time 0 is ROS time ``spin_up_s``.
+
+Obstacles (``obstacles_yaml``: the scenario's ``obstacles:`` list as YAML/JSON text, since ROS
+parameters cannot hold nested lists; "" or "[]" = none): built as the in-process runner builds them
+(``ObstacleField`` with its own stream ``default_rng([seed, 8])``), the move of each tick is corrected
+after the advance exactly as ``Mission.apply_obstacles`` (rocks block, kelp slows and traps), every
+tick publishes /sonar/ranges (sensor_msgs/LaserScan, frame base_link, stamp = the tick, the
+``sonar.*`` geometry, ranges from the *true* pose; +inf = no return) and the mission JSON counts
+``collisions``.
 """
 
 from __future__ import annotations
@@ -22,11 +30,13 @@ import time
 
 import numpy as np
 import rclpy
+import yaml
 from geometry_msgs.msg import PointStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Empty, Header, String
 
 from cpt_behaviors.core.wire import from_ns, ns_to_stamp, quaternion_from_yaw, stamp_to_ns, to_ns
@@ -40,6 +50,7 @@ from cpt_behaviors.nodes.common import (
     run_node,
 )
 from cpt_interfaces.msg import Concentration, GuidanceCommand, Lcdp
+from cpt_sim.core.obstacles import ObstacleField, SonarParams, parse_obstacles, sonar_scan
 from cpt_sim.core.params import WorldParams
 from cpt_sim.core.scoring import Scorer, ScoringParams
 from cpt_sim.core.verification import CameraTrigger, CameraTriggerParams, take_picture
@@ -72,10 +83,17 @@ class SimNode(Node):
             description="Before the first tick, wait until /nav/odom has this many matched subscriptions "
                         "(lockstep: a tick published before its readers match would be lost).")).value)
         self.camera = CameraTrigger(declare_dataclass(self, CameraTriggerParams(), "camera."))
+        obstacles_text = str(p("obstacles_yaml", "", ParameterDescriptor(
+            description="The scenario's obstacles: list as YAML/JSON text (kind rock|kelp, center+radius or "
+                        "vertices, kelp options); '' = none.")).value)
+        self.sonar = declare_dataclass(self, SonarParams(), "sonar.")
         freeze_parameters(self)
+        self.obstacles = _parse_obstacles(obstacles_text)
         if self.seed < 0 or not (self.period > 0 and math.isfinite(self.period)):
             raise SystemExit(f"cpt_sim: invalid seed {self.seed} or control_period {self.period}")
         self.world = World(self.wp, np.random.default_rng(self.seed))
+        # as the runner: its own stream, so obstacles never change the plume of the same seed
+        self.field = ObstacleField(self.obstacles, np.random.default_rng([self.seed, 8])) if self.obstacles else None
         self.t0 = self.wp.spin_up_s
         self.scorer = Scorer(ScoringParams(source=self.wp.plume.source, success_radius=self.success_radius,
                                            t_max=self.t_max, t_hard=2.0 * self.t_max, flow_mean=self.wp.flow.mean),
@@ -86,6 +104,7 @@ class SimNode(Node):
         self.cur_pub = self.create_publisher(TwistStamped, "/sensors/current", RELIABLE)
         self.conc_pub = self.create_publisher(Concentration, "/sensors/fluorometer", RELIABLE)
         self.result_pub = self.create_publisher(String, "/sim/mission_result", LATCHED)
+        self.sonar_pub = self.create_publisher(LaserScan, "/sonar/ranges", RELIABLE) if self.field else None
         self.verified: bool | None = None
         if self.camera.p.enabled:
             from sensor_msgs.msg import CameraInfo, Image
@@ -153,6 +172,24 @@ class SimNode(Node):
         conc.header.stamp.sec, conc.header.stamp.nanosec = sec, nsec
         conc.header.frame_id = "base_link"
         self.conc_pub.publish(conc)
+        if self.sonar_pub is not None:
+            self.sonar_pub.publish(self.scan_msg(sec, nsec))
+
+    def scan_msg(self, sec: int, nsec: int) -> LaserScan:
+        """The sonar at the true pose of this tick (as the runner's ``sonar_scan`` call)."""
+        p = self.sonar
+        st = self.world.vehicle_state()
+        ranges = sonar_scan(self.obstacles, st.x, st.y, st.yaw, p)
+        msg = LaserScan()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.header.frame_id = "base_link"
+        msg.angle_min = float(p.angle_min)
+        msg.angle_increment = float(p.angle_increment)
+        msg.angle_max = float(p.angle_min + (ranges.size - 1) * p.angle_increment)  # the last beam
+        msg.scan_time = float(self.period)
+        msg.range_min, msg.range_max = float(p.range_min), float(p.range_max)
+        msg.ranges = ranges.tolist()  # float32 on the wire
+        return msg
 
     def publish_picture(self, ns: int) -> None:
         """The Source-Verification picture: rendered now, published as image + camera_info."""
@@ -171,6 +208,7 @@ class SimNode(Node):
         n = sum(1 for e in self.lcdp_emitted if limit is None or e <= limit)
         out = self.scorer.result(n, self.seed)
         out["verified"] = self.verified
+        out["collisions"] = self.field.collisions if self.field is not None else 0
         if error:
             out["error"] = error
         return out
@@ -230,11 +268,23 @@ class SimNode(Node):
             else:
                 self.world.set_command(g.heading, g.speed)
             self.world.advance(self.period)
+            if self.field is not None:
+                self.apply_obstacles(truth.x, truth.y)
         out = self.result(error)
         self.result_pub.publish(String(data=json.dumps(out)))
         (self.get_logger().error if error else self.get_logger().info)(
             f"mission ended: {out['outcome']}" + (f" ({error})" if error else ""))
         return out
+
+    def apply_obstacles(self, x0: float, y0: float) -> None:
+        """Rocks block and kelp slows/traps the move of the last tick (``Mission.apply_obstacles``)."""
+        st = self.world.vehicle_state()
+        m = self.field.constrain(x0, y0, st.x, st.y, st.yaw, self.period)
+        if m.collided:
+            self.diag.count("collisions")
+            self.get_logger().warning(f"collision with a rock at ({m.x:.1f}, {m.y:.1f})")
+        if (m.x, m.y) != (st.x, st.y):
+            self.world.correct_pose(m.x, m.y, (m.x - x0) / self.period, (m.y - y0) / self.period)
 
     def _settle(self, executor, t: float) -> bool:
         """The result looks final at t: let in-flight declarations/LCDPs land; True if it changed."""
@@ -242,6 +292,18 @@ class SimNode(Node):
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.02)
         return not self.scorer.finished(t)
+
+
+def _parse_obstacles(text: str):
+    """``obstacles_yaml`` -> Obstacles; a one-line exit on bad input (as a scenario's ``obstacles:``)."""
+    try:
+        spec = yaml.safe_load(text) if text.strip() else None
+        return parse_obstacles(spec)
+    except yaml.YAMLError as exc:
+        why = " ".join(str(x) for x in (getattr(exc, "context", None), getattr(exc, "problem", None)) if x)
+        raise SystemExit(f"cpt_sim: obstacles_yaml is not valid YAML: {why or str(exc).splitlines()[0]}") from None
+    except ValueError as exc:
+        raise SystemExit(f"cpt_sim: obstacles_yaml: {exc}") from None
 
 
 def _run(node: SimNode, executor) -> int:
