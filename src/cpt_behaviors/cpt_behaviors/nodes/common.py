@@ -329,16 +329,32 @@ def declare_io_parameters(node: Node) -> dict:
     }
 
 
+def _program() -> str:
+    import os
+
+    return os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "cpt node"
+
+
 def run_node(factory: Callable[[], Node], args=None, body: Callable | None = None) -> int:
     """init → construct → spin → clean shutdown on SIGINT/SIGTERM; one-line errors, no traceback.
 
     ``body(node, executor) -> int`` replaces the plain spin (the simulator runs its own loop).
+    A parameter out of its declared range or unparsable ``--ros-args`` exit 2 with one line.
     """
-    rclpy.init(args=args)
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as exc:  # RCLError: e.g. a -p value that is not valid YAML
+        print(f"{_program()}: invalid arguments: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:
-        node = factory()
+        try:
+            node = factory()
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise SystemExit(f"{_program()}: invalid parameters: {exc}") from None
         if getattr(node, "lockstep", False):
             lean_for_lockstep(node)
         executor = SingleThreadedExecutor()
