@@ -22,6 +22,8 @@ setup(
             'cpt_find_plume_node = cpt_behaviors.nodes.find_plume_node:main',
             'cpt_maintain_plume_node = cpt_behaviors.nodes.maintain_plume_node:main',
             'cpt_reacquire_plume_node = cpt_behaviors.nodes.reacquire_plume_node:main',
+            'cpt_plume_map_node = cpt_behaviors.nodes.plume_map_node:main',
+            'cpt_avoid_obstacle_node = cpt_behaviors.nodes.avoid_obstacle_node:main',
             'cpt_arbiter_node = cpt_behaviors.nodes.arbiter_node:main',
         ],
     },
