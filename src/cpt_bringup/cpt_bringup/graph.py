@@ -41,21 +41,44 @@ BEHAVIOR_NODES = (
     NodeSpec("declare_source", "cpt_declare_source_node", "cpt_declare_source"),
     NodeSpec("arbiter", "cpt_arbiter_node", "cpt_arbiter"),
 )
+#: the optional layers (P.behaviors_for adds them to a scenario), each a behavior node of its own
+LAYER_NODES = {
+    "plume_map": NodeSpec("plume_map", "cpt_plume_map_node", "cpt_plume_map"),
+    "avoid_obstacle": NodeSpec("avoid_obstacle", "cpt_avoid_obstacle_node", "cpt_avoid_obstacle"),
+}
 RECORDER = NodeSpec("recorder", "cpt_recorder_node", "cpt_recorder")
 VERIFIER = NodeSpec("verification", "cpt_source_verification_node", "cpt_source_verification")
 
-#: topic -> (min publishers, min subscribers) that must be discovered before the mission starts
-SIM_TOPICS = {
-    "/clock": (1, 0),  # lockstep nodes take time from stamps; free-running ones subscribe
-    "/nav/odom": (1, len(BEHAVIOR_NODES)),
-    "/sensors/current": (1, len(BEHAVIOR_NODES) - 1),
-    "/sensors/fluorometer": (1, len(BEHAVIOR_NODES) - 1),
-    "/cpt/guidance": (1, 1),
-    "/cpt/lcdp": (1, 2),
-    "/cpt/declared_source": (1, 1),
-    "/cpt/mission_complete": (1, 1),
-    **{f"/cpt/cmd/{b}": (1, 1) for b in BEHAVIORS},
-}
+
+def layer_specs(scenario: dict) -> tuple[NodeSpec, ...]:
+    """Node specs of the scenario's optional layers, in P.behaviors_for (priority) order."""
+    return tuple(LAYER_NODES[b] for b in P.behaviors_for(scenario) if b in LAYER_NODES)
+
+
+def sim_topics(scenario: dict) -> dict[str, tuple[int, int]]:
+    """topic -> (min publishers, min subscribers) that must be discovered before the mission starts."""
+    layers = P.behaviors_for(scenario)
+    n_extra = len(layer_specs(scenario))
+    n_sensor = len(BEHAVIOR_NODES) + n_extra  # every behavior, Declare-Source and the arbiter read odometry
+    avoid = "avoid_obstacle" in layers
+    topics = {
+        "/clock": (1, 0),  # lockstep nodes take time from stamps; free-running ones subscribe
+        "/nav/odom": (1, n_sensor),
+        "/sensors/current": (1, n_sensor - 1),
+        "/sensors/fluorometer": (1, n_sensor - 1),
+        "/cpt/guidance": (1, 2 if avoid else 1),  # the vehicle, and Avoid-Obstacle's notify_command
+        "/cpt/lcdp": (1, 2),
+        "/cpt/declared_source": (1, 1),
+        "/cpt/mission_complete": (1, 1),
+        **{f"/cpt/cmd/{b}": (1, 1) for b in layers},
+    }
+    if avoid:
+        topics["/sonar/ranges"] = (1, 1)
+    if "plume_map" in layers:
+        from cpt_behaviors.nodes.plume_map_node import PRESENCE_TOPIC, SOURCE_TOPIC
+
+        topics.update({PRESENCE_TOPIC: (1, 0), SOURCE_TOPIC: (1, 0)})  # for viewers (and the recorder)
+    return topics
 
 
 def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, sim: bool) -> dict[str, dict]:
@@ -67,19 +90,27 @@ def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, 
     io = {"lockstep": lockstep, "control_period": period, "reliable_sensors": lockstep,
           "use_sim_time": sim and not lockstep}
     bp = P.behavior_params(scenario)
+    layers = list(P.behaviors_for(scenario))  # the runner's ArbiterParams.from_order(layers)
     out = {
         "find_plume": {**P.flatten(bp["find_plume"]), **io},
         "maintain_plume": {**P.flatten(bp["maintain_plume"]), **io},
         "reacquire_plume": {**P.flatten(bp["reacquire_plume"]), **io},
         "declare_source": {**P.flatten(bp["declare_source"]), "declare": P.flatten(P.declare_params(scenario)), **io},
-        "arbiter": {"inputs": list(BEHAVIORS), "timeouts": [0.5] * len(BEHAVIORS), **io},
+        "arbiter": {"inputs": layers, "timeouts": [0.5] * len(layers), **io},
     }
+    for spec in layer_specs(scenario):
+        out[spec.key] = {**P.flatten(bp[spec.key]), **io}
     if sim:
+        n_odom = len(BEHAVIOR_NODES) + len(layer_specs(scenario))
         out["sim"] = {"world": P.flatten(P.world_params(scenario)), "seed": int(seed), "control_period": period,
                       "lockstep": lockstep, "realtime_factor": float(realtime), "autostart": False,
                       "success_radius": float(m["success_radius"]), "t_max": float(scenario["t_max"]),
-                      "wait_subscribers": len(BEHAVIOR_NODES),
+                      "wait_subscribers": n_odom,
                       "camera": P.flatten(P.camera_params(scenario))}
+        if scenario["obstacles"]:
+            # ROS parameters cannot hold a list of mappings: the obstacle list travels as YAML text
+            out["sim"]["obstacles_yaml"] = yaml.safe_dump(scenario["obstacles"], sort_keys=False)
+            out["sim"]["sonar"] = P.flatten(P.sonar_params(scenario))
     if m["visit_declared"]:
         out["verification"] = {"reliable": lockstep, "use_sim_time": sim and not lockstep}
     return out
@@ -113,13 +144,13 @@ class Graph:
     @property
     def specs(self) -> tuple[NodeSpec, ...]:
         verify = bool(self.scenario["mission"]["visit_declared"])
-        return (((SIM,) if self.sim else ()) + BEHAVIOR_NODES + ((VERIFIER,) if verify else ())
-                + ((RECORDER,) if self.record else ()))
+        return (((SIM,) if self.sim else ()) + BEHAVIOR_NODES + layer_specs(self.scenario)
+                + ((VERIFIER,) if verify else ()) + ((RECORDER,) if self.record else ()))
 
     def expected_topics(self) -> dict[str, tuple[int, int]]:
         """Discovery targets; a recorder adds one subscriber to every mission topic."""
         extra = 1 if self.record else 0
-        topics = dict(SIM_TOPICS)
+        topics = sim_topics(self.scenario)
         if self.scenario["mission"]["visit_declared"]:
             topics.update({"/camera/image_raw": (1, 1), "/cpt/verification": (1, 1)})
         return {t: (npub, nsub + extra) for t, (npub, nsub) in topics.items()}
@@ -348,7 +379,8 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
 
 
 def _check_layers(scenario: dict) -> None:
-    extra = [b for b in P.behaviors_for(scenario) if b not in BEHAVIORS]
+    """Every layer of the scenario must have a node (a layer added to P.behaviors_for needs one here)."""
+    extra = [b for b in P.behaviors_for(scenario) if b not in BEHAVIORS and b not in LAYER_NODES]
     if extra:
         raise CptError(f"the graph has no node for {', '.join(extra)} yet; run this scenario with "
                        "`cpt mission` / `cpt montecarlo`")
