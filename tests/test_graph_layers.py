@@ -1,0 +1,284 @@
+"""The optional behavior layers in the node graph (issue 8): Avoid-Obstacle with the simulator's
+obstacles and sonar, Construct-Plume-Map with its OccupancyGrid maps. Same scenario + seed ⇒ the
+graph gives the in-process runner's result (compared live: the cores are still being tuned)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from cpt_bringup import procs
+
+pytestmark = pytest.mark.graph
+CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
+PLUME_MAP = ["--set", "behaviors.plume_map.enabled=true"]
+#: paper-scenario seeds where the plume-map layer took over at least once when this was written;
+#: the test uses the first one for which the runner (live) confirms it
+PLUME_MAP_SEEDS = (6, 24, 11, 1, 5, 8)
+
+
+def _cpt(args, timeout=240, env=None):
+    return subprocess.run(CPT + args, capture_output=True, text=True, timeout=timeout, env=env or procs.ros_env())
+
+
+def _assert_same_mission(a: dict, b: dict) -> None:
+    """graph (b) == runner (a): outcome, declared point to 1e-9 m, times, LCDPs, collisions."""
+    assert a["outcome"] == b["outcome"], (a, b)
+    assert (a["declared"] is None) == (b["declared"] is None), (a, b)
+    if a["declared"] is not None:
+        assert math.dist(a["declared"], b["declared"]) <= 1e-9, (a["declared"], b["declared"])
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "collisions", "seed"):
+        assert a[key] == b[key], (key, a[key], b[key])
+
+
+def _mission_and_launch(args: list[str], run_dir, record=None) -> tuple[dict, dict]:
+    mission = _cpt(["mission", *args, "--json"])
+    assert mission.returncode == 0, mission.stderr[-2000:]
+    extra = ["--record", str(record)] if record else []
+    launched = _cpt(["launch", *args, "--json", "--run-dir", str(run_dir), "--timeout", "150", *extra])
+    assert launched.returncode == 0, launched.stderr[-2000:]
+    assert "Traceback" not in launched.stderr
+    return json.loads(mission.stdout), json.loads(launched.stdout)
+
+
+# -- Avoid-Obstacle -----------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def obstacles_run(tmp_path_factory):
+    """The obstacles scenario, seed 3 (a short mission through the rocks), recorded."""
+    d = tmp_path_factory.mktemp("obstacles")
+    a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", "3"], d / "run", record=d / "run.mcap")
+    return a, b, d
+
+
+def test_obstacles_scenario_through_the_graph_equals_the_runner(obstacles_run):
+    a, b, d = obstacles_run
+    _assert_same_mission(a, b)
+    logs = {p.stem for p in (d / "run" / "logs").glob("*.log")}
+    assert "avoid_obstacle" in logs and "plume_map" not in logs
+    params = (d / "run" / "params" / "arbiter.yaml").read_text()
+    assert "avoid_obstacle" in params  # the arbiter's input list is P.behaviors_for's
+    for pid in json.loads((d / "run" / "pids.json").read_text()).values():
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def test_obstacles_bag_holds_the_sonar_scans_of_every_tick(obstacles_run):
+    from cpt_bringup.bag import BagReader
+
+    _, b, d = obstacles_run
+    reader = BagReader(d / "run.mcap")
+    assert reader.topics["/sonar/ranges"].type == "sensor_msgs/msg/LaserScan"
+    scans = [m for _, m in reader.deserialized(["/sonar/ranges"])]
+    odom = reader.topics["/nav/odom"].count
+    assert len(scans) == odom > 1000  # one scan per tick, like the sensors
+    s = scans[0]
+    assert s.header.frame_id == "base_link" and s.angle_increment > 0.0
+    assert len(s.ranges) == round((s.angle_max - s.angle_min) / s.angle_increment) + 1
+    assert any(math.isfinite(r) for m in scans for r in m.ranges), "the sonar never saw a rock"
+
+
+@pytest.mark.parametrize("seed", [5])
+def test_obstacles_second_seed_equals_the_runner(seed, tmp_path):
+    a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", str(seed)], tmp_path / "run")
+    _assert_same_mission(a, b)
+
+
+# -- Construct-Plume-Map ------------------------------------------------------------------------
+def _plume_map_seed() -> int:
+    from cpt_bringup.core.mission import Mission
+    from cpt_bringup.core.scenario import load_scenario
+
+    sc = load_scenario("paper")
+    sc["behaviors"]["plume_map"]["enabled"] = True
+    for seed in PLUME_MAP_SEEDS:
+        m = Mission(sc, seed, trace=True)
+        m.run()
+        if "plume_map" in m.trace.active:
+            return seed
+    raise AssertionError(f"the plume-map layer never became active on seeds {PLUME_MAP_SEEDS}: pick new ones")
+
+
+@pytest.fixture(scope="module")
+def plume_map_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("plume_map")
+    seed = _plume_map_seed()
+    a, b = _mission_and_launch(["--seed", str(seed), *PLUME_MAP], d / "run", record=d / "run.mcap")
+    return seed, a, b, d
+
+
+def test_plume_map_layer_through_the_graph_equals_the_runner(plume_map_run):
+    seed, a, b, d = plume_map_run
+    _assert_same_mission(a, b)
+    assert "plume_map" in (d / "run" / "params" / "arbiter.yaml").read_text()
+    assert "maps 40 x 40 cells of 2.5 m" in (d / "run" / "logs" / "plume_map.log").read_text()
+
+
+def test_plume_map_bag_has_both_maps_as_occupancy_grids(plume_map_run):
+    from cpt_behaviors.core.plume_map import PlumeMap
+    from cpt_bringup.bag import BagReader
+    from cpt_bringup.core import params as P
+    from cpt_bringup.core.scenario import load_scenario
+
+    seed, _, b, d = plume_map_run
+    sc = load_scenario("paper")
+    sc["behaviors"]["plume_map"]["enabled"] = True
+    grid = PlumeMap(P.behavior_params(sc)["plume_map"].map).grid_info
+    reader = BagReader(d / "run.mcap")
+    for topic in ("/cpt/plume_map", "/cpt/source_likelihood"):
+        assert reader.topics[topic].type == "nav_msgs/msg/OccupancyGrid", topic
+        maps = [m for _, m in reader.deserialized([topic])]
+        # one per map_publish_period (1 s of ROS time) over the mission
+        assert len(maps) >= 0.8 * b["t_mission_s"], (topic, len(maps))
+        stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in maps]
+        assert all(0.99 <= t1 - t0 <= 1.01 for t0, t1 in zip(stamps, stamps[1:], strict=False)), topic
+        last = maps[-1]
+        assert last.header.frame_id == "map"
+        assert (last.info.width, last.info.height) == (grid.width, grid.height)
+        assert last.info.resolution == pytest.approx(grid.resolution)
+        assert (last.info.origin.position.x, last.info.origin.position.y) == (grid.origin_x, grid.origin_y)
+        for m in maps:
+            assert len(m.data) == grid.width * grid.height
+            assert 0 <= min(m.data) and max(m.data) <= 100, topic
+        if topic == "/cpt/source_likelihood":
+            assert max(last.data) == 100  # relative scaling: the most likely cell is 100
+        else:
+            assert max(max(m.data) for m in maps) > 0, "the presence map never saw odor"
+
+
+# -- Avoid-Obstacle node on its own: bad scans ----------------------------------------------------
+BEAM = math.radians(3.0)
+
+
+def _laser(stamp, n=61, inc=BEAM, a0=-math.pi / 2, ranges=None):
+    from sensor_msgs.msg import LaserScan
+
+    m = LaserScan()
+    m.header.stamp, m.header.frame_id = stamp, "base_link"
+    m.angle_min, m.angle_increment = a0, inc
+    m.angle_max = a0 + 60 * inc
+    m.range_min, m.range_max = 0.5, 30.0
+    m.ranges = list(ranges) if ranges is not None else [math.inf] * n
+    return m
+
+
+def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_guidance(ros_context, spawn):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+    from rclpy import create_node
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import LaserScan
+
+    from cpt_behaviors.core.wire import ns_to_stamp
+    from cpt_interfaces.msg import Concentration, GuidanceCommand
+
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    p = spawn([procs.executable("cpt_avoid_obstacle_node"), "--ros-args", "-p", "lockstep:=true",
+               "-p", "lockstep_wait:=5.0"])
+    node = create_node("fake_sim", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    pubs = {"odom": node.create_publisher(Odometry, "/nav/odom", qos),
+            "cur": node.create_publisher(TwistStamped, "/sensors/current", qos),
+            "conc": node.create_publisher(Concentration, "/sensors/fluorometer", qos),
+            "scan": node.create_publisher(LaserScan, "/sonar/ranges", qos),
+            "guid": node.create_publisher(GuidanceCommand, "/cpt/guidance", qos)}
+    cmds: dict[int, GuidanceCommand] = {}
+    diags = []
+    node.create_subscription(GuidanceCommand, "/cpt/cmd/avoid_obstacle",
+                             lambda m: cmds.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m), qos)
+    node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
+
+    def spin(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+
+    t0 = time.monotonic()
+    while any(pub.get_subscription_count() == 0 for pub in pubs.values()):
+        assert time.monotonic() - t0 < 30 and p.poll() is None
+        spin(0.05)
+    spin(0.3)
+
+    def stamp(k):
+        from builtin_interfaces.msg import Time
+
+        sec, nsec = ns_to_stamp(100 * 10**9 + k * 10**8)
+        return Time(sec=sec, nanosec=nsec)
+
+    def sensors(k, x):
+        o = Odometry()
+        o.header.stamp, o.header.frame_id = stamp(k), "map"
+        o.pose.pose.position.x, o.pose.pose.orientation.w = x, 1.0  # heading east
+        pubs["odom"].publish(o)
+        c = TwistStamped()
+        c.header.stamp = stamp(k)
+        c.twist.linear.x = 2.0
+        pubs["cur"].publish(c)
+        f = Concentration(concentration=0.0)
+        f.header.stamp = stamp(k)
+        pubs["conc"].publish(f)
+
+    def guidance(k):
+        g = GuidanceCommand(behavior="find_plume", active=True, heading=0.0, speed=2.0)
+        g.header.stamp = stamp(k)
+        pubs["guid"].publish(g)
+
+    def answer(k, within=10.0):
+        ns = 100 * 10**9 + k * 10**8
+        end = time.monotonic() + within
+        while ns not in cmds and time.monotonic() < end:
+            spin(0.02)
+        return cmds.get(ns)
+
+    rock = [math.inf] * 61
+    rock[28:33] = [5.0] * 5  # a rock 5 m dead ahead
+    bad = {
+        2: _laser(stamp(2), n=10),  # ranges length mismatch
+        3: _laser(stamp(3), inc=-BEAM),  # negative increment
+        4: _laser(stamp(4), a0=math.nan),  # non-finite geometry
+        5: _laser(stamp(5), ranges=[math.nan] * 30 + [-math.inf] + [math.inf] * 30),  # NaN = no return
+    }
+    x = 50.0
+    for k in range(1, 8):
+        if k == 2:
+            guidance(1)  # first the previous guidance: only the scan is missing
+        sensors(k, x)
+        if k == 2:
+            spin(0.5)
+            assert answer(2, within=0.0) is None, "stepped tick 2 before its sonar scan"
+        pubs["scan"].publish(bad.get(k) or _laser(stamp(k), ranges=rock if k >= 6 else None))
+        if k >= 3:  # now scan and sensors are in: only the previous guidance is missing
+            spin(0.5)
+            assert answer(k, within=0.0) is None, f"stepped tick {k} before the guidance of tick {k - 1}"
+            guidance(k - 1)
+        assert answer(k) is not None, f"no command for tick {k}"
+        x += 0.2
+    ticks = sorted(cmds)
+    assert len(ticks) == 7
+    assert not any(cmds[ns].active for ns in ticks[:4]), "active in open water"
+    assert cmds[ticks[-1]].active, "a rock 5 m ahead did not make Avoid-Obstacle take over"
+    spin(1.5)  # one diagnostics period
+    assert p.poll() is None, "node died on bad input"
+    counts = {}
+    for arr in diags:
+        for st in arr.status:
+            if "cpt_avoid_obstacle" in st.name:
+                counts.update({kv.key: kv.value for kv in st.values})
+    rejected = {k: int(v) for k, v in counts.items() if k.startswith("rejected /sonar/ranges")}
+    assert len(rejected) == 3 and sum(rejected.values()) == 3, counts
+    assert any("10 ranges" in k for k in rejected) and any("angle_increment" in k for k in rejected)
+    assert int(counts.get("scan beams NaN (no return)", 0)) == 30, counts
+    assert int(counts.get("scan beams -inf (too close, as range_min)", 0)) == 1, counts
+    assert int(counts.get("ticks without sonar", 0)) == 3, counts
+    assert "ticks stepped incomplete" not in counts, counts
+    procs.stop(p)
+    err = p.stderr.read()
+    assert "rejected /sonar/ranges message" in err and "Traceback" not in err
