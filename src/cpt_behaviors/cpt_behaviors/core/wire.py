@@ -3,12 +3,14 @@
 The in-process runner passes every sensor value through these same conversions, so a behavior
 sees bit-identical inputs whether it runs in one loop or as a node fed by topics (lockstep
 equivalence, DESIGN.md "Time and lockstep"). Times on the wire are integer nanoseconds
-(builtin_interfaces/Time); yaw travels as a z-rotation quaternion (nav_msgs/Odometry).
+(builtin_interfaces/Time); yaw travels as a z-rotation quaternion (nav_msgs/Odometry); sonar
+angles and ranges are float32 (sensor_msgs/LaserScan).
 """
 
 from __future__ import annotations
 
 import math
+from array import array
 
 from cpt_behaviors.core.types import Sensing
 
@@ -49,3 +51,12 @@ def sensing_over_wire(t: float, x: float, y: float, yaw: float, flow_u: float, f
     """The Sensing a behavior node would build from messages carrying these values."""
     return Sensing(t=from_ns(to_ns(t)), x=x, y=y, yaw=yaw_from_quaternion(*quaternion_from_yaw(yaw)),
                    flow_u=flow_u, flow_v=flow_v, concentration=concentration)
+
+
+def scan_over_wire(angle_min: float, angle_increment: float, ranges, range_max: float
+                   ) -> tuple[float, float, tuple[float, ...], float]:
+    """(angle_min, angle_increment, ranges, range_max) as a sensor_msgs/LaserScan carries them:
+    float32 fields (rclpy stores ``ranges`` as ``array('f')``), read back as Python floats — what
+    Avoid-Obstacle's node builds its ``SonarScan`` from (+inf and NaN survive)."""
+    a0, inc, rmax = array("f", (angle_min, angle_increment, range_max))
+    return a0, inc, tuple(array("f", ranges)), rmax

@@ -29,7 +29,7 @@ from cpt_behaviors.core.maintain_plume import MaintainPlume
 from cpt_behaviors.core.plume_map import PlumeMapBehavior
 from cpt_behaviors.core.reacquire_plume import ReacquirePlume
 from cpt_behaviors.core.types import Sensing
-from cpt_behaviors.core.wire import sensing_over_wire
+from cpt_behaviors.core.wire import scan_over_wire, sensing_over_wire
 from cpt_bringup.core import params as P
 from cpt_declare.core.methods import make_declarator
 from cpt_sim.core.obstacles import ObstacleField, sonar_scan
@@ -112,8 +112,9 @@ class Mission:
             commands.append(self.plume_map.step(s))
         if self.avoid is not None:
             ranges = sonar_scan(self.field.obstacles, truth.x, truth.y, truth.yaw, self.sonar)
-            scan = SonarScan(self.sonar.angle_min, self.sonar.angle_increment, tuple(ranges.tolist()),
-                             self.sonar.range_max)
+            # as the node reads /sonar/ranges: LaserScan's float32 fields
+            scan = SonarScan(*scan_over_wire(self.sonar.angle_min, self.sonar.angle_increment, ranges.tolist(),
+                                             self.sonar.range_max))
             commands.append(self.avoid.step(s, scan))
         if self.declare_layer.mission_complete:
             self.scorer.complete(t)
