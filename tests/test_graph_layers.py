@@ -180,8 +180,11 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
     from cpt_interfaces.msg import Concentration, GuidanceCommand
 
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    from cpt_behaviors.core.avoid_obstacle import AvoidObstacle
+
+    wish = hasattr(AvoidObstacle, "notify_wanted")  # the lower layers' commands are an input too
     p = spawn([procs.executable("cpt_avoid_obstacle_node"), "--ros-args", "-p", "lockstep:=true",
-               "-p", "lockstep_wait:=5.0"])
+               "-p", "lockstep_wait:=5.0", "-p", "lower_layers:=[find_plume]"])
     node = create_node("fake_sim", context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
@@ -189,7 +192,8 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
             "cur": node.create_publisher(TwistStamped, "/sensors/current", qos),
             "conc": node.create_publisher(Concentration, "/sensors/fluorometer", qos),
             "scan": node.create_publisher(LaserScan, "/sonar/ranges", qos),
-            "guid": node.create_publisher(GuidanceCommand, "/cpt/guidance", qos)}
+            "guid": node.create_publisher(GuidanceCommand, "/cpt/guidance", qos),
+            "lower": node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", qos)}
     cmds: dict[int, GuidanceCommand] = {}
     diags = []
     node.create_subscription(GuidanceCommand, "/cpt/cmd/avoid_obstacle",
@@ -226,10 +230,17 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
         f.header.stamp = stamp(k)
         pubs["conc"].publish(f)
 
-    def guidance(k):
+    def guidance(k, lower=True):
         g = GuidanceCommand(behavior="find_plume", active=True, heading=0.0, speed=2.0)
         g.header.stamp = stamp(k)
         pubs["guid"].publish(g)
+        if lower:  # the lower layer's own command of the tick (what the arbiter chose)
+            pubs["lower"].publish(g)
+
+    def lower(k):
+        g = GuidanceCommand(behavior="find_plume", active=True, heading=0.0, speed=2.0)
+        g.header.stamp = stamp(k)
+        pubs["lower"].publish(g)
 
     def answer(k, within=10.0):
         ns = 100 * 10**9 + k * 10**8
@@ -258,7 +269,13 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
         if k >= 3:  # now scan and sensors are in: only the previous guidance is missing
             spin(0.5)
             assert answer(k, within=0.0) is None, f"stepped tick {k} before the guidance of tick {k - 1}"
-            guidance(k - 1)
+            if wish and k == 4:  # the guidance alone is not enough: the lower layers' wish of k-1 too
+                guidance(k - 1, lower=False)
+                spin(0.5)
+                assert answer(k, within=0.0) is None, f"stepped tick {k} before the lower layers' tick {k - 1}"
+                lower(k - 1)
+            else:
+                guidance(k - 1)
         assert answer(k) is not None, f"no command for tick {k}"
         x += 0.2
     ticks = sorted(cmds)

@@ -74,6 +74,8 @@ def sim_topics(scenario: dict) -> dict[str, tuple[int, int]]:
     }
     if avoid:
         topics["/sonar/ranges"] = (1, 1)
+        for b in layers[:layers.index("avoid_obstacle")]:  # Avoid-Obstacle takes the lower layers' wish
+            topics[f"/cpt/cmd/{b}"] = (1, 2)
     if "plume_map" in layers:
         from cpt_behaviors.nodes.plume_map_node import PRESENCE_TOPIC, SOURCE_TOPIC
 
@@ -100,6 +102,8 @@ def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, 
     }
     for spec in layer_specs(scenario):
         out[spec.key] = {**P.flatten(bp[spec.key]), **io}
+    if "avoid_obstacle" in out:
+        out["avoid_obstacle"]["lower_layers"] = layers[:layers.index("avoid_obstacle")]
     if sim:
         n_odom = len(BEHAVIOR_NODES) + len(layer_specs(scenario))
         out["sim"] = {"world": P.flatten(P.world_params(scenario)), "seed": int(seed), "control_period": period,

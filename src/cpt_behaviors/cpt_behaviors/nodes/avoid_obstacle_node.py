@@ -1,18 +1,23 @@
 """cpt_avoid_obstacle_node: Avoid-Obstacle (steer around sonar contacts, escape from kelp) as a node.
 
 Inputs: the three sensor topics (as every behavior), /sonar/ranges (sensor_msgs/LaserScan →
-``SonarScan``, angles in base_link) and /cpt/guidance (the arbiter's output → ``notify_command``:
-the command the vehicle follows, which the stuck detector and the "wanted heading" need).
+``SonarScan``, angles in base_link), /cpt/guidance (the arbiter's output → ``notify_command``: the
+command the vehicle follows, which the stuck detector needs) and, when the core has
+``notify_wanted``, the commands of the layers below (``lower_layers``, on /cpt/cmd/<name>): their
+highest-priority active command of the tick is the lower layers' wish, as the runner computes it.
 Output: /cpt/cmd/avoid_obstacle, every tick.
 
-Lockstep: tick k is stepped only once (1) the three sensors of tick k, (2) the scan stamped k and
-(3) the guidance of the previous tick k-1 have arrived — the order of the in-process runner
-(``avoid.step(s_k, scan_k)`` after ``avoid.notify_command(guidance_{k-1})``). Messages from
-different topics are not ordered, so the node gates on stamps. An input still missing after
-``lockstep_wait`` wall seconds (a graph fault: the simulator always publishes them) is given up
-for that tick (step without the scan / before the guidance) with a warning and a counter, so the
-node never goes silent. Free-running: a timer steps with the latest scan if it is at most
-``sonar_max_age`` s old (else without sonar); guidance is applied as it arrives.
+Lockstep: tick k is stepped only once (1) the three sensors of tick k, (2) the scan stamped k,
+(3) the guidance of the previous tick k-1 and (4) the lower layers' commands of tick k-1 have
+arrived — the order of the in-process runner (``avoid.step(s_k, scan_k)`` after
+``avoid.notify_wanted(lower_{k-1})`` and ``avoid.notify_command(guidance_{k-1})``, both after
+``step(s_{k-1})``). Messages from different topics are not ordered, so the node gates on stamps.
+An input still missing after ``lockstep_wait`` wall seconds (a graph fault: the simulator and the
+behaviors always publish them) is given up for that tick with a warning and a counter (a lower
+layer is then not waited for until it answers again), so the node never goes silent.
+Free-running: a timer steps with the latest scan if it is at most ``sonar_max_age`` s old (else
+without sonar), guidance is applied as it arrives, and the wish is the highest active lower-layer
+command not older than ``wanted_timeout`` s.
 
 Scans, as REP-117: +inf = no return; NaN = no return (an erroneous beam, counted); -inf = an object
 closer than range_min (given to the core at range_min, counted); a negative finite range = invalid
@@ -28,12 +33,13 @@ import math
 import sys
 import time
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from cpt_behaviors.core.avoid_obstacle import AvoidObstacle, AvoidObstacleParams, SonarScan
-from cpt_behaviors.core.types import Command, Sensing
+from cpt_behaviors.core.types import BEHAVIOR_NAMES, Command, Sensing
 from cpt_behaviors.core.wire import from_ns
 from cpt_behaviors.nodes.behavior_node import BehaviorNode
 from cpt_behaviors.nodes.common import RELIABLE, _descriptor, command_msg, msg_ns, run_node
@@ -88,6 +94,13 @@ class AvoidObstacleNode(BehaviorNode):
             "before stepping without them (keep below the arbiter's lockstep_guard).", (0.0, 1e6))).value)
         self.sonar_max_age = float(p("sonar_max_age", 1.0, _descriptor(
             "sonar_max_age", 1.0, "Timer mode: a scan older than this (s) is not used.", (0.0, 1e6))).value)
+        lower = [n for n in p("lower_layers", [n for n in BEHAVIOR_NAMES if n != "avoid_obstacle"],
+                              ParameterDescriptor(description="Layers below Avoid-Obstacle, low -> high priority "
+                                                  "(/cpt/cmd/<name>): their highest active command is the wish; "
+                                                  "[''] = take the wish from /cpt/guidance.")).value if n]
+        self.wanted_timeout = float(p("wanted_timeout", 0.5, _descriptor(
+            "wanted_timeout", 0.5, "Timer mode: a lower-layer command older than this (s) is not a wish.",
+            (0.0, 1e6))).value)
         reliable = bool(self.get_parameter("reliable_sensors").value) or self.lockstep
         self.create_subscription(LaserScan, SONAR_TOPIC, self.on_scan, RELIABLE if reliable else qos_profile_sensor_data)
         self.create_subscription(GuidanceCommand, GUIDANCE_TOPIC, self.on_guidance, RELIABLE)
@@ -99,6 +112,17 @@ class AvoidObstacleNode(BehaviorNode):
         self.seen_tick_ns: int | None = None
         self.pending: tuple[Sensing, int, float] | None = None  # sensing, stamp, wall time it completed
         self.stepped_ns = -1
+        # the lower layers' wish (cores with notify_wanted; without it the wish comes from the guidance);
+        # subscribed either way, so the launcher's discovery check does not depend on the core
+        self.lower = lower
+        self.use_wish = bool(lower) and hasattr(self.core, "notify_wanted")
+        self.lower_cmds: dict[int, dict[str, Command]] = {}  # lockstep: per tick
+        self.latest_lower: dict[str, tuple[int, Command]] = {}  # timer mode
+        self.silent: set[str] = set()
+        self.wanted_ns = -1  # the tick whose wish was applied
+        for name in self.lower:
+            self.create_subscription(GuidanceCommand, f"/cpt/cmd/{name}", lambda m, n=name: self.on_lower(n, m),
+                                     RELIABLE)
         if self.lockstep:
             self.create_timer(0.05, self.check_wait, clock=Clock())
 
@@ -146,6 +170,44 @@ class AvoidObstacleNode(BehaviorNode):
             self.try_step()
         return None
 
+    def on_lower(self, name: str, msg: GuidanceCommand) -> None:
+        if not self.use_wish:
+            return
+        ns = msg_ns(msg)
+        cmd = Command(name, bool(msg.active), float(msg.heading), float(msg.speed))
+        if cmd.active and not (math.isfinite(cmd.heading) and math.isfinite(cmd.speed)):
+            cmd = Command(name, False)  # as the arbiter: a non-finite command counts as inactive
+        if not self.lockstep:
+            self.latest_lower[name] = (ns, cmd)
+            return
+        if ns <= self.wanted_ns:
+            return  # a repeat, or a tick whose wish was already applied
+        self.lower_cmds.setdefault(ns, {})[name] = cmd
+        if name in self.silent:
+            self.silent.discard(name)
+            self.get_logger().info(f"lower layer {name} answers again")
+        self.apply_wanted()
+        self.try_step()
+
+    def _wish(self, cmds) -> Command | None:
+        """The highest-priority active lower-layer command (the runner's rule), or None."""
+        active = [c for c in cmds if c.active]
+        return max(active, key=lambda c: self.lower.index(c.behavior), default=None)
+
+    def apply_wanted(self, force: bool = False) -> None:
+        """Lockstep: once the tick last stepped has all lower-layer answers, that is the wish."""
+        ns = self.stepped_ns
+        if not self.use_wish or ns < 0 or self.wanted_ns >= ns:
+            return
+        got = self.lower_cmds.get(ns, {})
+        missing = [n for n in self.lower if n not in got and n not in self.silent]
+        if missing and not force:
+            return
+        self.core.notify_wanted(self._wish(got.values()))
+        self.wanted_ns = ns
+        for k in [k for k in self.lower_cmds if k <= ns]:
+            del self.lower_cmds[k]
+
     # -- ticks ------------------------------------------------------------------------------------
     def on_tick(self, s: Sensing, stamp_ns: int) -> None:
         if not self.lockstep:
@@ -154,6 +216,9 @@ class AvoidObstacleNode(BehaviorNode):
                 scan = self.latest_scan[1]
             else:
                 self.diag.count("ticks without a fresh scan")
+            if self.use_wish:
+                fresh = [c for ns, c in self.latest_lower.values() if (stamp_ns - ns) * 1e-9 <= self.wanted_timeout]
+                self.core.notify_wanted(self._wish(fresh))
             return self.step(s, stamp_ns, scan)
         if self.pending is not None:  # a newer tick before the last one completed: step that one now
             self.diag.count("ticks stepped incomplete")
@@ -163,11 +228,13 @@ class AvoidObstacleNode(BehaviorNode):
         self.try_step()
         return None
 
-    def _ready(self) -> tuple[bool, bool]:
+    def _ready(self) -> tuple[bool, bool, bool]:
         _, ns, _ = self.pending
+        prev = self.prev_tick_ns
         have_scan = ns in self.scans
-        have_guidance = self.prev_tick_ns is None or self.guidance_ns >= self.prev_tick_ns
-        return have_scan, have_guidance
+        have_guidance = prev is None or self.guidance_ns >= prev
+        have_wish = not self.use_wish or prev is None or self.wanted_ns >= prev
+        return have_scan, have_guidance, have_wish
 
     def try_step(self) -> None:
         if self.pending is None:
@@ -180,10 +247,17 @@ class AvoidObstacleNode(BehaviorNode):
         """Lockstep guard: never stay silent because the scan or the guidance did not come."""
         if self.pending is None or time.monotonic() - self.pending[2] < self.wait:
             return
-        have_scan, have_guidance = self._ready()
+        have_scan, have_guidance, have_wish = self._ready()
         s, ns, _ = self.pending
         missing = ([] if have_scan else [f"the scan on {SONAR_TOPIC}"]) + (
             [] if have_guidance else [f"the previous tick's {GUIDANCE_TOPIC}"])
+        if not have_wish:
+            got = self.lower_cmds.get(self.stepped_ns, {})
+            quiet = [n for n in self.lower if n not in got and n not in self.silent]
+            self.silent.update(quiet)
+            self.diag.count("lower layers masked as silent", len(quiet))
+            missing.append(f"the previous tick's command from {', '.join(quiet)} (not waited for until it answers)")
+            self.apply_wanted(force=True)
         self.diag.count("ticks stepped incomplete")
         self.get_logger().warning(f"t={from_ns(ns):.2f} s: no {' or '.join(missing)} within {self.wait:g} s; "
                                   "stepping without", throttle_duration_sec=5.0)
@@ -201,6 +275,8 @@ class AvoidObstacleNode(BehaviorNode):
         self.diag.values["stuck events"] = str(self.core.stuck_events)
         self.last_cmd = command_msg(cmd, stamp_ns)
         self.cmd_pub.publish(self.last_cmd)
+        if self.lockstep:
+            self.apply_wanted()  # the lower layers' answers to this tick may all be in already
 
 
 def main(args=None) -> int:
