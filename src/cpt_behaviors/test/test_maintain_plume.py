@@ -69,6 +69,7 @@ def test_exactly_one_lcdp_per_contact_loss_at_the_last_detection_point(flow):
     assert t_emit - lc.t_last > mp.params.detection.lambda_s
     assert t_emit - lc.t_last <= mp.params.detection.lambda_s + 0.1 + 1e-9  # the first tick after λ
     assert (lc.flow_u, lc.flow_v) == pytest.approx(flow(0.0))
+    assert lc.t_first == pytest.approx(0.0)  # the contact episode began with the first hit
     assert mp.lcdp_count == 1
 
 
@@ -89,8 +90,16 @@ def test_intermittent_hits_within_lambda_do_not_create_lcdps(flow):
     assert n == 0
     for k in range(300, 340):
         mp.step(_s(k * 0.1, MISS, flow(210.0)))
-        n += mp.pop_lcdp() is not None
+        if (lc := mp.pop_lcdp()) is not None:
+            n += 1
+            # one episode: T_first is its first hit, T_last its last (re-contacts within λ join it)
+            assert (lc.t_first, lc.t_last) == pytest.approx((0.0, 28.5))
     assert n == 1
+    # the next contact starts a new episode with its own T_first
+    for k in range(340, 400):
+        mp.step(_s(k * 0.1, HIT if k in (350, 351) else MISS, flow(210.0)))
+        if (lc := mp.pop_lcdp()) is not None:
+            assert (lc.t_first, lc.t_last) == pytest.approx((35.0, 35.1))
 
 
 def test_each_separate_contact_loss_gives_its_own_lcdp(flow):

@@ -10,3 +10,6 @@ geometry_msgs/Vector3 flow
 # When Maintain-Plume emitted the LCDP: the control tick at which contact had been lost for
 # lambda s (T_last + lambda, rounded up to a tick). Declare-Source uses it as the declaration time.
 builtin_interfaces/Time emitted
+# T_first: the first detection of this contact episode (T_last - T_first is how long the vehicle
+# stayed in the plume; the refined declarator uses it). 0 = unknown.
+builtin_interfaces/Time first_detection

@@ -74,6 +74,7 @@ class MaintainPlume:
         self.side = 1  # +1: offset to the left of up-flow (CCW), -1: to the right
         self.phase = "idle"
         self._in_contact = False  # a contact episode is open (no LCDP emitted for it yet)
+        self._t_first: float | None = None  # first detection of the open contact episode
         self._turned = False  # the counter-turn for the current gap has been made
         self._pending: list[Lcdp] = []
         self.lcdp_count = 0
@@ -93,6 +94,7 @@ class MaintainPlume:
                 # New contact: the plume lies the way the vehicle was crossing the flow.
                 cross = math.sin(wrap_angle(s.yaw - up))
                 self.side = 1 if cross >= 0.0 else -1
+                self._t_first = s.t
             # (re-contact after a counter-turn keeps the flipped side: it found the plume again)
             self._in_contact = True
             self._turned = False
@@ -109,7 +111,7 @@ class MaintainPlume:
         if gap > lam:
             # Contact lost for λ s: exactly one LCDP for this contact episode (Sec. III-B).
             self._in_contact = False
-            self._pending.append(Lcdp(self.t_last, self.x_last, self.y_last, *self._flow_last))
+            self._pending.append(Lcdp(self.t_last, self.x_last, self.y_last, *self._flow_last, t_first=self._t_first))
             self.lcdp_count += 1
             self.phase = "idle"
             return Command(NAME, False)

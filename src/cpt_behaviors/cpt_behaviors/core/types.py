@@ -69,6 +69,9 @@ class Lcdp:
     t_last : T_last, time of the last detection, s.
     x, y : x_last, y_last, m.
     flow_u, flow_v : low-pass filtered measured flow at T_last, m/s (for up-flow-aware declarators).
+    t_first : T_first, time of the first detection of this contact episode, s (NaN = unknown).
+        T_last − T_first is how long the vehicle stayed in the plume: short near the source, where
+        the plume is narrow, longer down-flow where it has spread (used by ``refined``).
     """
 
     t_last: float
@@ -76,6 +79,7 @@ class Lcdp:
     y: float
     flow_u: float = math.nan
     flow_v: float = math.nan
+    t_first: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ class MaintainPlumeNode(BehaviorNode):
         msg.flow.x = float(lcdp.flow_u) if math.isfinite(lcdp.flow_u) else math.nan
         msg.flow.y = float(lcdp.flow_v) if math.isfinite(lcdp.flow_v) else math.nan
         msg.emitted.sec, msg.emitted.nanosec = ns_to_stamp(stamp_ns)
+        if math.isfinite(lcdp.t_first):
+            msg.first_detection.sec, msg.first_detection.nanosec = ns_to_stamp(to_ns(lcdp.t_first))
         self.lcdp_pub.publish(msg)
         self.diag.count("lcdps")
         self.get_logger().info(f"LCDP ({lcdp.x:.2f}, {lcdp.y:.2f}) T_last={lcdp.t_last:.2f} s")

@@ -39,27 +39,41 @@ class DeclareParams:
     joe_count: int = 3
     joe_spread: float = 4.0
     refined_eps: float | None = None
-    refined_inlier_radius: float = 4.0
-    refined_max_outliers: int = 1
+    refined_n_dec: int = 7
+    refined_inlier_radius: float = 5.0
+    refined_max_outliers: int = 2
+    refined_long_contact_s: float = 1.0
+    refined_max_long_contacts: int = 1
+    refined_max_span_s: float = 120.0
     refined_n_stall: int = 3
-    refined_progress_tol: float = 1.0
+    refined_progress_tol: float = 3.0
     refined_history_s: float = 120.0
     refined_upflow_margin: float = 5.0
     refined_cross_band: float = 10.0
     refined_along_quantile: float = 0.9
     refined_along_offset: float = 1.0
+    refined_fallback_after_s: float = 600.0
+    refined_fallback_min_lcdps: int = 5
+    refined_fallback_radius: float = 2.0
     refined_flow_window: int = 0
 
 
 @dataclass(frozen=True)
 class LcdpRecord:
-    """A validated LCDP: T_last (s), (x_last, y_last) (m), measured flow (m/s, NaN = unknown)."""
+    """A validated LCDP: T_last (s), (x_last, y_last) (m), measured flow (m/s, NaN = unknown),
+    T_first (s, first detection of the contact episode; NaN = unknown)."""
 
     t_last: float
     x: float
     y: float
     flow_u: float = math.nan
     flow_v: float = math.nan
+    t_first: float = math.nan
+
+    @property
+    def contact_s(self) -> float:
+        """T_last − T_first, s: how long this contact lasted (NaN if T_first is unknown)."""
+        return self.t_last - self.t_first
 
     @property
     def has_flow(self) -> bool:
@@ -80,7 +94,11 @@ def as_record(lcdp: Any) -> LcdpRecord:
     fv = math.nan if fv is None else float(fv)
     if math.isinf(fu) or math.isinf(fv):
         raise ValueError(f"LCDP flow must be finite or NaN (unknown); got ({fu}, {fv})")
-    return LcdpRecord(t, x, y, fu, fv)
+    tf = getattr(lcdp, "t_first", None)
+    tf = math.nan if tf is None else float(tf)
+    if math.isinf(tf) or tf > t:
+        raise ValueError(f"LCDP t_first must be <= t_last ({t}) or NaN (unknown); got {tf}")
+    return LcdpRecord(t, x, y, fu, fv, tf)
 
 
 @dataclass(frozen=True)

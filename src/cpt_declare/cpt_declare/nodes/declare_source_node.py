@@ -76,7 +76,9 @@ class DeclareSourceNode(BehaviorNode):
             return
         t_last = from_ns(stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec))
         emitted = stamp_to_ns(msg.emitted.sec, msg.emitted.nanosec) or to_ns(t_last)
-        lcdp = LcdpCore(t_last, float(msg.point.x), float(msg.point.y), float(msg.flow.x), float(msg.flow.y))
+        first_ns = stamp_to_ns(msg.first_detection.sec, msg.first_detection.nanosec)
+        t_first = from_ns(first_ns) if 0 < first_ns <= to_ns(t_last) else math.nan
+        lcdp = LcdpCore(t_last, float(msg.point.x), float(msg.point.y), float(msg.flow.x), float(msg.flow.y), t_first)
         if not self.lockstep or emitted <= self.tick_ns:
             self.apply(emitted, lcdp)  # free-running (vehicle, replay): as soon as it arrives
         else:
