@@ -138,3 +138,34 @@ def test_from_sensors_rederives_lcdps_from_a_track_through_a_plume(tmp_path, cap
     assert out["recorded_declared"] is None and out["matches_recorded"] is None
     r = declare_offline(tmp_path / "s.mcap", ["behaviors.threshold=5000.0"], from_sensors=True)
     assert r.lcdp_count == 0 and r.declared is None  # nothing above a higher threshold
+
+
+def test_bag_with_an_older_lcdp_definition_is_decoded_with_its_own_schema(tmp_path, capsys):
+    """A bag recorded before Lcdp gained ``first_detection``: declare-offline reads it (with a note),
+    replay refuses it with one line instead of publishing bytes subscribers cannot decode."""
+    from rclpy.serialization import serialize_message
+
+    from cpt_bringup.bag import schema
+    from cpt_interfaces.msg import Lcdp
+
+    new = tmp_path / "new.mcap"
+    dec = write_mission(new)
+    old_def = "\n".join(line for line in schema.definition("cpt_interfaces/msg/Lcdp").split("\n")
+                        if "first_detection" not in line)
+    old = tmp_path / "old.mcap"
+    with BagWriter(old) as w:
+        w.add_topic("/cpt/lcdp", "cpt_interfaces/msg/Lcdp", type_hash="RIHS01_" + "0" * 64, definition=old_def)
+        for t, x, y in _lcdp_points():
+            m = Lcdp()
+            m.header.stamp.sec, m.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+            m.point.x, m.point.y = x, y
+            m.emitted.sec, m.emitted.nanosec = divmod(int(round((t + 0.5) * 1e9)), 10**9)
+            m.flow.x, m.flow.y = 2.0, 0.1
+            w.write("/cpt/lcdp", serialize_message(m)[:-8], int((t + 0.5) * 1e9))  # without the new Time
+    r = declare_offline(str(old), [])
+    assert r.declared == [dec.x, dec.y] and r.lcdp_count == len(_lcdp_points())
+    assert any("another definition" in n for n in r.notes)
+    assert declare_offline(str(new), []).notes == []
+    assert cpt_main(["replay", str(old), "--rate", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "another definition of cpt_interfaces/msg/Lcdp" in err[0]

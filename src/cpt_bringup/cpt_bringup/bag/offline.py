@@ -48,6 +48,7 @@ class OfflineResult:
     recorded_declared: list[float] | None
     matches_recorded: bool | None
     truncated: str | None
+    notes: list[str] = dataclasses.field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -110,8 +111,8 @@ def _current_series(reader: BagReader) -> _Series:
 def _lcdps_recorded(reader: BagReader):
     """(declaration time, Lcdp) from /cpt/lcdp, as cpt_declare_source_node applies them.
 
-    The message's ``flow`` and ``emitted`` (the tick Maintain-Plume emitted it; 0 → T_last) are used
-    when present; a bag of an older Lcdp without them gets the flow from /sensors/current at T_last
+    The message's ``flow``, ``emitted`` (the tick Maintain-Plume emitted it; 0 → T_last) and
+    ``first_detection`` (T_first; 0 → unknown) are used when present; a bag of an older Lcdp without them gets the flow from /sensors/current at T_last
     and the time of receipt (log_time).
     """
     from cpt_behaviors.core.types import Lcdp
@@ -128,7 +129,9 @@ def _lcdps_recorded(reader: BagReader):
             current = current or _current_series(reader)
             flow = current.at(t_last) or (math.nan, math.nan)
             emitted_ns = bm.log_time
-        out.append((emitted_ns / 1e9, Lcdp(t_last, float(m.point.x), float(m.point.y), *flow)))
+        first_ns = m.first_detection.sec * 1_000_000_000 + m.first_detection.nanosec if hasattr(m, "first_detection") else 0
+        t_first = first_ns / 1e9 if 0 < first_ns <= t_last_ns else math.nan
+        out.append((emitted_ns / 1e9, Lcdp(t_last, float(m.point.x), float(m.point.y), *flow, t_first)))
     return out
 
 
@@ -210,4 +213,5 @@ def declare_offline(path: str | Path, sets: list[str] | None = None, from_sensor
         declared=declared, t_declare_s=None if declaration is None else declaration.t, lcdps_used=used,
         recorded_declared=recorded, matches_recorded=match,
         truncated=None if reader.recovery is None else reader.recovery.describe(),
+        notes=list(reader.notes),
     )

@@ -8,6 +8,7 @@ types, one cached class per type.
 
 from __future__ import annotations
 
+
 import struct
 import zlib
 from collections.abc import Iterable, Iterator
@@ -165,6 +166,7 @@ class BagReader:
         self.compression: set[str] = set()
         self.statistics: Statistics | None = None
         self.recovery: Recovery | None = None
+        self.notes: list[str] = []  # one-line remarks for the user (e.g. an older message definition)
         self.has_summary = False
         self._schemas: dict[int, tuple[str, str, str]] = {}
         self._channels: dict[int, tuple[str, str, str, dict[str, str]]] = {}
@@ -369,14 +371,51 @@ class BagReader:
             self._classes[info.type] = cls
         return cls
 
-    def deserialized(self, topics: Iterable[str] | None = None) -> Iterator[tuple[BagMessage, Any]]:
-        """(BagMessage, rclpy message) in log_time order; deserialiser looked up once per topic."""
+    def definition_changed(self, topic: str) -> bool:
+        """True if the topic was recorded with another definition of its type than the installed one
+        (the recorded RIHS01 type hash differs; a bag without hashes is assumed to match)."""
+        from .schema import type_hash
+
+        info = self.topics[topic]
+        installed = type_hash(info.type)
+        return bool(info.type_hash and installed and info.type_hash != installed)
+
+    def _decoder(self, topic: str):
+        """A function CDR bytes -> message: the installed class, or — if the bag recorded another
+        definition of the type (an older cpt_interfaces) — a decoder built from the bag's own schema,
+        whose messages have the recorded fields only (callers test new fields with hasattr)."""
         from rclpy.serialization import deserialize_message
 
+        if not self.definition_changed(topic):
+            cls = self.message_class(topic)
+            return lambda data: deserialize_message(data, cls)
+        from mcap_ros2._dynamic import generate_dynamic
+
+        info = self.topics[topic]
+        sid = self._channels[info.channel_id][2]
+        name, _, text = self._schemas.get(sid, ("", "", ""))
+        try:
+            decode = generate_dynamic(name, text)[name]
+        except Exception as exc:  # noqa: BLE001 - any schema problem: one line for the user
+            raise BagError(f"topic {topic}: recorded with another definition of {info.type} whose schema "
+                           f"cannot be decoded ({exc})") from None
+        note = (f"{topic} was recorded with another definition of {info.type}; decoded with the bag's own "
+                "schema (fields added since are missing)")
+        if note not in self.notes:
+            self.notes.append(note)
+        return decode
+
+    def deserialized(self, topics: Iterable[str] | None = None) -> Iterator[tuple[BagMessage, Any]]:
+        """(BagMessage, message) in log_time order; the decoder is looked up once per topic."""
         cids = self._select(topics)
         wanted = [t for t, i in self.topics.items() if cids is None or i.channel_id in cids]
-        classes = {self.topics[t].channel_id: (t, self.topics[t].type, self.message_class(t)) for t in wanted}
+        decoders = {self.topics[t].channel_id: (t, self.topics[t].type, self._decoder(t)) for t in wanted}
         for log, pub, cid, seq, data in self._messages:
-            c = classes.get(cid)
+            c = decoders.get(cid)
             if c is not None:
-                yield BagMessage(c[0], c[1], log, pub, data, seq), deserialize_message(data, c[2])
+                try:
+                    msg = c[2](data)
+                except Exception as exc:  # noqa: BLE001 - a corrupt record: name it, don't traceback
+                    raise BagError(f"topic {c[0]}: message at log time {log / 1e9:.3f} s cannot be "
+                                   f"decoded as {c[1]} ({str(exc).splitlines()[0]})") from None
+                yield BagMessage(c[0], c[1], log, pub, data, seq), msg

@@ -37,6 +37,10 @@ class Replayer:
         for t in self.topics:
             info = reader.topics[t]
             cls = reader.message_class(t)  # BagError if the type is not installed here
+            if reader.definition_changed(t):
+                raise BagError(f"{t} was recorded with another definition of {info.type} than the one "
+                               "installed, so subscribers could not decode it; replay the other topics "
+                               "(--topics) or re-record with this build (`cpt declare-offline` still reads it)")
             profile = qos_mod.adapt_offer_to_recorded_offers(info.offered_qos_profiles)
             self.publishers[t] = node.create_publisher(cls, t, qos_mod.to_rclpy(profile))
         self._clock_pub = None

@@ -39,6 +39,8 @@ def run(args) -> int:
         raise CptError(str(exc)) from None
     if r.truncated:
         print(f"cpt declare-offline: warning: truncated bag: {r.truncated}", file=sys.stderr)
+    for note in r.notes:
+        print(f"cpt declare-offline: note: {note}", file=sys.stderr)
     if args.json:
         print(json.dumps(r.as_dict()))
         return 0
