@@ -366,6 +366,7 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
             if time.monotonic() - t_start > limit:
                 raise CptError(f"mission did not finish within {limit:.0f} s of wall time", 1)
         result = dict(obs.result)
+        result.setdefault("method", scenario["declare"]["method"])  # as `cpt mission --json`
         result["wall_s"] = time.monotonic() - t_start
         if record:
             obs.spin(0.3)  # the recorder's last messages (result, final diagnostics)
