@@ -93,16 +93,23 @@ declare:
   flow_heading: null    # chosen: direction the flow goes to (rad), only if no LCDP carries a measured flow; null = mean of the LCDPs' flows
   joe_count: 3          # ref: Farrell, Pang, Li 2005 - the three most up-flow last detection points
   joe_spread: 4.0       # ref: ... must differ along the flow by less than 4 m
-  refined_eps: null     # chosen: refined zone diagonal in the flow frame; null = eps_t
-  refined_inlier_radius: 4.0  # chosen: LCDPs farther than 4 m from the window median are strays (a 6 m zone fits a 3 m circle)
-  refined_max_outliers: 1     # chosen: one stray LCDP tolerated per window
+  refined_eps: null     # chosen: refined zone diagonal in the flow frame; null = eps_t (the paper's zone size)
+  refined_n_dec: 7            # chosen (Monte Carlo): the refined window holds 7 LCDPs, one more than N_dec, since up to 2 may be strays
+  refined_inlier_radius: 5.0  # chosen (MC): LCDPs farther than 5 m from the window median are strays
+  refined_max_outliers: 2     # chosen (MC): two strays tolerated per window (meander-displaced hits)
+  refined_long_contact_s: 1.0 # chosen: a contact longer than 1 s spans more than one 1.2 Hz fluorometer sample (the plume is wider than one crossing)...
+  refined_max_long_contacts: 1 # chosen (MC): ...and at most one such contact in the window (near the source the plume is narrow)
+  refined_max_span_s: 120.0   # chosen (MC): the window's LCDPs within 120 s (near the source the plume is re-found within a petal; 2-3x the median there)
   refined_n_stall: 3          # chosen: the newest 3 LCDPs must have stopped moving up-flow...
-  refined_progress_tol: 1.0   # chosen: ...by more than 1 m (the spread of repeated LCDPs at a fixed plume end)
+  refined_progress_tol: 3.0   # chosen (MC): ...by more than 3 m (near the source the vehicle still creeps up-flow by ~0.5 m per LCDP)
   refined_history_s: 120.0    # chosen: no LCDP of the last 120 s may lie...
   refined_upflow_margin: 5.0  # chosen: ...more than 5 m up-flow of the zone...
   refined_cross_band: 10.0    # chosen: ...within a 10 m cross-flow band (about a plume width near the source)
   refined_along_quantile: 0.9 # chosen: estimate at the 0.9 quantile of the LCDPs' up-flow coordinate...
   refined_along_offset: 1.0   # chosen: ...plus 1 m up-flow (LCDPs are last detections, down-flow of the source)
+  refined_fallback_after_s: 600.0 # chosen (MC): after 600 s of LCDPs without a declaration, declare the most up-flow dense LCDP spot...
+  refined_fallback_min_lcdps: 5   # chosen (MC): ...one with >= 5 LCDPs...
+  refined_fallback_radius: 2.0    # chosen (MC): ...within 2 m (repeated losses at one place = the plume's up-flow end)
   refined_flow_window: 0      # chosen: mean flow over all LCDPs (0 = all) for the flow frame
 
 mission:
