@@ -24,20 +24,22 @@ def _cpt(args, ros_domain, timeout=240, **kw):
                           env=procs.ros_env(ros_domain), **kw)
 
 
-@pytest.mark.parametrize("seed", [2, 4, 7])
-def test_launch_equals_in_process_mission_for_the_same_seed(seed, ros_domain, tmp_path):
-    """Lockstep makes the graph deterministic: outcome and declared point match to 1e-9 m."""
-    mission = _cpt(["mission", "--seed", str(seed), "--json"], ros_domain)
+@pytest.mark.parametrize("seed, method", [(2, "siz_t"), (4, "siz_t"), (7, "refined")])
+def test_launch_equals_in_process_mission_for_the_same_seed(seed, method, ros_domain, tmp_path):
+    """Lockstep makes the graph deterministic: outcome and declared point match to 1e-9 m (refined:
+    its contact-duration test sees T_first through the Lcdp message exactly as in-process)."""
+    sets = ["--set", f"declare.method={method}"]
+    mission = _cpt(["mission", "--seed", str(seed), "--json", *sets], ros_domain)
     assert mission.returncode == 0, mission.stderr
     launched = _cpt(["launch", "--seed", str(seed), "--json", "--run-dir", str(tmp_path / "run"),
-                     "--timeout", "200"], ros_domain)
+                     "--timeout", "200", *sets], ros_domain)
     assert launched.returncode == 0, launched.stderr[-2000:]
     a, b = json.loads(mission.stdout), json.loads(launched.stdout)
     assert a["outcome"] == b["outcome"]
     assert (a["declared"] is None) == (b["declared"] is None)
     if a["declared"] is not None:
         assert math.dist(a["declared"], b["declared"]) <= 1e-9
-    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed"):
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed", "method"):
         assert a[key] == b[key], key
     logs = tmp_path / "run" / "logs"
     assert {p.stem for p in logs.glob("*.log")} >= {"sim", "find_plume", "maintain_plume", "reacquire_plume",
