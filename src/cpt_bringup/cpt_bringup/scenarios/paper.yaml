@@ -70,15 +70,31 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     goal_radius: 5.0      # chosen: m, the region counts as reached within 5 m
     speed: 2.0            # chosen: as tracing
   avoid_obstacle:         # Avoid-Obstacle (Li & Carter 2006); active only when the scenario has obstacles
-    safety_distance: 8.0  # chosen: m, a sonar contact this close ahead takes over
-    release_distance: 12.0  # chosen: m, hysteresis before handing back
-    clearance: 3.0        # chosen: m, corridor half-width kept free (vehicle turn radius + margin)
-    stuck_window: 4.0     # chosen: s over which progress over ground is judged
-    progress_ratio: 0.5   # chosen: stuck if less than half the expected progress was made...
+    safety_distance: 8.0  # chosen: m, a sonar return on the wanted path (its turn, then 8 m straight = 4 s at 2 m/s) takes over
+    release_distance: 12.0  # chosen: m, the wanted path must be free this far (after its turn) to hand back: hysteresis over 8 m
+    clearance: 2.0        # chosen: m every predicted path point keeps from every return; 3 deg beams are 1.6 m apart at 30 m, so no path slips between two into a rock
+    heading_step: 0.0873  # chosen: 5 deg between candidate headings (72 candidates)
+    turn_rate: 1.0        # chosen: rad/s the path prediction turns at = vehicle.max_turn_rate (2 m radius at 2 m/s); the arc is where a turning vehicle meets a rock beside it
+    path_step: 1.0        # chosen: m between predicted path samples; between two the path is still >= 1.94 m from a return
+    min_speed: 1.0        # chosen: m/s when no heading is free at the wanted speed: a 1 m turn radius
+    side_penalty: 0.5236  # chosen: 30 deg extra cost for passing a rock on the other side than on the last tick (no dithering)
+    contact_memory: 120.0 # chosen: s sonar returns are remembered; rocks do not move, and it covers circling one behind the +-90 deg sonar
+    contact_cell: 0.5     # chosen: m, one remembered return per cell, well under the clearance (a 5 m rock is ~60 cells)
+    max_contacts: 3000    # chosen: cells at most (oldest dropped), far above the scenario's rocks
+    speed: null           # chosen: null = the lower layers' speed while steering around
+    stuck_window: 4.0     # chosen: s over which progress over ground is judged (8 m at 2 m/s averages turns out)
+    progress_ratio: 0.5   # chosen: stuck if less than half the expected progress was made (kelp leaves 30 %)...
     min_expected_speed: 0.5  # chosen: ...while at least 0.5 m/s of progress was commanded (drift from the measured current accounted for)
-    escape_duration: 12.0 # chosen: s of the escape manoeuvre (back out, then around)
+    held_ratio: 0.15      # chosen: held (entangled) if under 15 % of the expected motion in the last second (kelp drag leaves 30 %)
+    escape_duration: 12.0 # chosen: s, longest escape manoeuvre (back out the way it came in)
     escape_speed: 2.0     # chosen: m/s during the escape
-    soft_radius: 10.0     # chosen: m, a stuck point becomes a virtual obstacle this big (kelp bed)
+    escape_margin: 2.0    # chosen: m of own track behind the last point of normal progress (the kelp edge) the escape heads for
+    escape_turn: 2.618    # chosen: 150 deg turn-back first: reverses course and frees an entangled vehicle (kelp releases at a 90 deg turn)
+    soft_radius: 4.0      # chosen: m, a stuck point becomes a virtual obstacle (disc) this big: the part of the bed it met, not the water around
+    soft_offset: 2.0      # chosen: m the disc centre lies ahead of the stuck point (the detector fires ~2 m inside a bed; the bed is ahead)
+    soft_memory: 300.0    # chosen: s a disc is kept; a guess from one stuck point must not wall off water the plume leads into for the whole mission
+    max_soft: 16          # chosen: discs kept at most (oldest dropped)
+    track_memory: 60.0    # chosen: s of own track kept to find the way back out
   declare_source:
     declared_radius: 1.0  # chosen: the declared point counts as visited within 1 m (mission.visit_declared), inside the camera's ~2 m footprint
     speed: 3.0            # chosen: transit home without sensing needs, faster than tracing
