@@ -127,6 +127,10 @@ class Mission:
             new_declaration = self.declarator.add_lcdp(lcdp, t=t)
         result = self.arbiter.step(t, commands, yaw=s.yaw)
         if self.avoid is not None:
+            # the lower layers' wish (their highest active command), so Avoid-Obstacle steers relative
+            # to what they want now, not to what they wanted when it took over
+            lower = [c for c in commands[:-1] if c.active]
+            self.avoid.notify_wanted(max(lower, key=lambda c: self.layers.index(c.behavior), default=None))
             self.avoid.notify_command(result.command)
         if self.trace is not None:
             self.trace.t.append(t)
