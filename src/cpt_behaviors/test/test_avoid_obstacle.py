@@ -304,3 +304,9 @@ def test_contacts_are_kept_one_per_cell_and_forgotten_after_contact_memory():
     assert np.all(np.abs(np.hypot(c[:, 0] - 10.0, c[:, 1]) - 3.0) < 1e-6)  # on the rock's surface
     avoid.step(Sensing(20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), None)
     assert len(avoid.contacts) == 0
+
+
+def test_a_wish_to_hold_still_next_to_a_rock_is_not_overridden():
+    avoid = AvoidObstacle()
+    avoid.notify_wanted(Command("declare_source", True, 0.0, 0.0))  # e.g. holding over a point
+    assert not avoid.step(Sensing(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), SonarScan(0.0, 0.1, (3.0,), 30.0)).active

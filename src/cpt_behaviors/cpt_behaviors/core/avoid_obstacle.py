@@ -498,7 +498,7 @@ class AvoidObstacle:
         if self.phase == "escape":
             self._stuck.reset()
             self.phase = "idle"
-        if self._want is None:
+        if self._want is None or self._want[1] <= 0.0:  # nobody bids, or the wish is to hold still
             self.phase = "idle"
             return Command(NAME, False)
         want_h, want_v = self._want

@@ -31,11 +31,11 @@ obstacles:
   - kind: rock            # chosen: north of the plume, where the sweep turns; 15 m clear of its axis
     name: north_rock
     center: [45.0, 20.0]
-    radius: 5.0           # chosen: a large rock the steering has to go around at 3 m clearance
+    radius: 5.0           # chosen: a large rock the steering has to go around at its 2 m clearance
   - kind: kelp            # chosen: a bed beside the plume 35 m down-flow of the source, where tracing and sweeping both pass
     name: plume_kelp
     center: [55.0, -12.0]
-    radius: 6.0           # chosen: 12 m across, larger than the 10 m the stuck detector remembers around a stuck point
+    radius: 6.0           # chosen: 12 m across, larger than the 4 m disc Avoid-Obstacle remembers per stuck point (the bed is learnt over several)
     speed_factor: 0.3     # chosen: the vehicle still makes 0.6 m/s inside (it can back out)
     trap_rate: 0.1        # chosen: ~10 s mean before entanglement, so a crossing (12 m at 0.6 m/s) usually traps it
     trap_duration: 30.0   # chosen: an entangled vehicle waits 30 s unless it backs out (the escape manoeuvre)
