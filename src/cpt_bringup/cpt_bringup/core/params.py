@@ -67,8 +67,10 @@ def behavior_params(s: dict) -> dict:
         "plume_map": _fill(PlumeMapBehaviorParams, pm, detection=det,
                            map=_fill(PlumeMapParams, pm, x_min=x0, x_max=x1, y_min=y0, y_max=y1),
                            reacquire_max_duration=b["reacquire_plume"]["max_duration"]),
+        # the path prediction turns as the vehicle does: its maximum yaw rate, not a copy of it
         "avoid_obstacle": _fill(AvoidObstacleParams, b["avoid_obstacle"],
-                                speed_over_ground=s["vehicle"]["speed_mode"] == "ground"),
+                                speed_over_ground=s["vehicle"]["speed_mode"] == "ground",
+                                turn_rate=s["vehicle"]["max_turn_rate"]),
         "find_plume": _fill(FindPlumeParams, b["find_plume"], x_min=x0, x_max=x1, y_min=y0, y_max=y1),
         "maintain_plume": _fill(MaintainPlumeParams, b["maintain_plume"], detection=det),
         "reacquire_plume": _fill(ReacquirePlumeParams, b["reacquire_plume"], detection=det),

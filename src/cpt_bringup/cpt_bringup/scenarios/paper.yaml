@@ -74,7 +74,6 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     release_distance: 12.0  # chosen: m, the wanted path must be free this far (after its turn) to hand back: hysteresis over 8 m
     clearance: 2.0        # chosen: m every predicted path point keeps from every return; 3 deg beams are 1.6 m apart at 30 m, so no path slips between two into a rock
     heading_step: 0.0873  # chosen: 5 deg between candidate headings (72 candidates)
-    turn_rate: 1.0        # chosen: rad/s the path prediction turns at = vehicle.max_turn_rate (2 m radius at 2 m/s); the arc is where a turning vehicle meets a rock beside it
     path_step: 1.0        # chosen: m between predicted path samples; between two the path is still >= 1.94 m from a return
     min_speed: 1.0        # chosen: m/s when no heading is free at the wanted speed: a 1 m turn radius
     side_penalty: 0.5236  # chosen: 30 deg extra cost for passing a rock on the other side than on the last tick (no dithering)
