@@ -19,6 +19,7 @@ from cpt_sim.core.obstacles import (
     constrain_motion,
     contains,
     parse_obstacles,
+    ray_hits,
     sonar_scan,
 )
 
@@ -142,3 +143,151 @@ def test_builtin_obstacles_scenario_parses_and_keeps_home_and_source_clear():
         for px, py in (home, src):  # the vehicle starts free and the source neighbourhood is open
             for ang in np.linspace(0, 2 * np.pi, 16, endpoint=False):
                 assert not contains(o.shape, px + 6 * np.cos(ang), py + 6 * np.sin(ang))
+
+
+# ---- the fast paths (bounding-box prefilters, cached arrays) against straightforward references ----
+def _scenario_obstacles() -> Obstacles:
+    text = (resources.files("cpt_bringup") / "scenarios" / "obstacles.yaml").read_text()
+    return parse_obstacles(yaml.safe_load(text)["obstacles"])
+
+
+def _mixed_obstacles() -> Obstacles:
+    """The scenario's shapes plus a rock and kelp overlapping (a rock inside a kelp bed)."""
+    sc = _scenario_obstacles()
+    tri = Polygon(((0.0, 0.0), (6.0, 1.0), (2.0, 5.0)))
+    return Obstacles(rocks=(*sc.rocks, Rock(tri), Rock(Circle(-8.0, 3.0, 1.5))),
+                     kelp=(*sc.kelp, Kelp(Circle(-6.0, 2.0, 5.0), speed_factor=0.5, trap_rate=2.0,
+                                          trap_duration=0.5, release_grace=0.3)))
+
+
+def _reference_scan(obstacles, x, y, yaw, p):
+    """Beam by beam against every rock's circles and edges (no prefilter)."""
+    circ, edges = obstacles.rock_arrays
+    out = []
+    for a in yaw + p.angles():
+        r = float(ray_hits(circ, edges, x, y, np.cos([a]), np.sin([a]))[0])
+        out.append(p.range_min if r < p.range_min else (math.inf if r > p.range_max else r))
+    return np.array(out)
+
+
+def _poses_near(obstacles, rng, n, spread):
+    shapes = [o.shape for o in (*obstacles.rocks, *obstacles.kelp)]
+    pts = []
+    for _ in range(n):
+        s = shapes[rng.integers(len(shapes))]
+        c = (s.x, s.y) if isinstance(s, Circle) else tuple(np.mean(s.vertices, axis=0))
+        pts.append((c[0] + rng.uniform(-spread, spread), c[1] + rng.uniform(-spread, spread),
+                    rng.uniform(-math.pi, math.pi)))
+    return pts
+
+
+@pytest.mark.parametrize("params", [SonarParams(), SonarParams(range_max=5.0, range_min=1.0),
+                                    SonarParams(angle_min=-3.0, angle_max=3.0, angle_increment=0.05)])
+def test_sonar_scan_equals_a_per_beam_reference_bit_for_bit(params):
+    obs = _mixed_obstacles()
+    rng = np.random.default_rng(11)
+    poses = _poses_near(obs, rng, 100, 45.0)
+    # poses just inside / outside range_max of a rock's boundary, and inside a rock
+    for rock in obs.rocks[:1]:
+        c = rock.shape
+        for d in (c.r + params.range_max - 1e-9, c.r + params.range_max + 1e-9, c.r + params.range_max + 0.99,
+                  c.r + params.range_max + 1.01, 0.5 * c.r):
+            poses.append((c.x - d, c.y, 0.0))
+    seen = inf_all = 0
+    for x, y, yaw in poses:
+        got = sonar_scan(obs, x, y, yaw, params)
+        want = _reference_scan(obs, x, y, yaw, params)
+        assert got.dtype == np.float64 and got.shape == want.shape
+        np.testing.assert_array_equal(got, want)
+        seen += bool(np.isfinite(got).any())
+        inf_all += bool(np.isinf(got).all())
+    assert seen > 5 and inf_all > 20  # both the ray-cast and the skipped path were exercised
+
+
+class _ReferenceField:
+    """ObstacleField.constrain written out plainly: every shape tested, every rock ray-cast."""
+
+    def __init__(self, obstacles, rng):
+        self.o, self.rng = obstacles, rng
+        self.t, self.collisions, self.contact = 0.0, 0, False
+        self.stuck_kelp, self.stuck_until, self.stuck_yaw, self.immune_until = None, -math.inf, 0.0, -math.inf
+
+    def kelp(self, x, y):
+        hits = [k for k in self.o.kelp if bool(contains(k.shape, x, y))]
+        return min(hits, key=lambda k: k.speed_factor) if hits else None
+
+    def constrain(self, x0, y0, x1, y1, yaw, dt):
+        self.t += dt
+        k = self.kelp(x0, y0)
+        if self.stuck_kelp is not None:
+            turned = abs((yaw - self.stuck_yaw + math.pi) % (2.0 * math.pi) - math.pi)
+            if k is None or self.t >= self.stuck_until or turned > self.stuck_kelp.release_turn:
+                self.immune_until, self.stuck_kelp = self.t + self.stuck_kelp.release_grace, None
+            else:
+                return (x0, y0, False, False, True, True)
+        if (k is not None and (x1, y1) != (x0, y0) and self.t >= self.immune_until
+                and self.rng.random() < -math.expm1(-k.trap_rate * dt)):
+            self.stuck_kelp, self.stuck_until, self.stuck_yaw = k, self.t + k.trap_duration, yaw
+            return (x0, y0, False, False, True, True)
+        if k is not None:
+            x1, y1 = x0 + k.speed_factor * (x1 - x0), y0 + k.speed_factor * (y1 - y0)
+        dx, dy = x1 - x0, y1 - y0
+        dist = math.hypot(dx, dy)
+        blocked = False
+        if dist > 0.0 and self.o.rocks and not any(bool(contains(r.shape, x0, y0)) for r in self.o.rocks):
+            s = float(ray_hits(*self.o.rock_arrays, x0, y0, dx, dy)[0])
+            if s <= 1.0:
+                s = max(0.0, s - 1e-3 / dist)
+                x1, y1, blocked = x0 + s * dx, y0 + s * dy, True
+        collided = blocked and not self.contact
+        self.contact = blocked
+        self.collisions += int(collided)
+        return (x1, y1, collided, blocked, k is not None, False)
+
+
+def test_constrain_equals_the_plain_reference_on_random_walks_through_rocks_and_kelp():
+    obs = _mixed_obstacles()
+    rng = np.random.default_rng(5)
+    field = ObstacleField(obs, np.random.default_rng(42))
+    ref = _ReferenceField(obs, np.random.default_rng(42))
+    counts = dict(blocked=0, kelp=0, stuck=0, free=0)
+    for x, y, yaw in _poses_near(obs, rng, 40, 12.0):
+        for _ in range(100):  # a wandering vehicle, 2 m/s for 0.1 s, sometimes a long jump
+            step = 0.2 if rng.random() < 0.9 else rng.uniform(1.0, 15.0)
+            yaw += rng.normal(0.0, 0.5)
+            x1, y1 = x + step * math.cos(yaw), y + step * math.sin(yaw)
+            if rng.random() < 0.05:
+                x1, y1 = x, y  # holding still
+            m = field.constrain(x, y, x1, y1, yaw, 0.1)
+            assert tuple(m) == ref.constrain(x, y, x1, y1, yaw, 0.1)
+            counts["blocked"] += m.blocked
+            counts["kelp"] += m.in_kelp
+            counts["stuck"] += m.stuck
+            counts["free"] += not (m.blocked or m.in_kelp)
+            x, y = m.x, m.y
+    assert field.collisions == ref.collisions > 0
+    assert field.rng.bit_generator.state == ref.rng.bit_generator.state  # the same draws, in order
+    assert min(counts.values()) > 20, counts
+
+
+def test_constrain_far_from_all_obstacles_is_the_unconstrained_move_without_draws():
+    obs = _mixed_obstacles()
+    field = ObstacleField(obs, np.random.default_rng(1))
+    state = field.rng.bit_generator.state
+    rng = np.random.default_rng(2)
+    for _ in range(300):
+        x0, y0 = rng.uniform(-500.0, 500.0), rng.uniform(200.0, 500.0)  # all shapes lie within |y| < 40
+        x1, y1 = x0 + rng.normal(0.0, 3.0), y0 + rng.normal(0.0, 3.0)
+        m = field.constrain(x0, y0, x1, y1, 0.0, 0.1)
+        assert (m.x, m.y) == (x1, y1) and not (m.collided or m.blocked or m.in_kelp or m.stuck)
+        assert constrain_motion(obs, x0, y0, x1, y1) == (x1, y1, False, False)
+    assert field.rng.bit_generator.state == state and field.collisions == 0
+
+
+def test_a_move_ending_just_short_of_a_rock_far_beyond_the_prefilter_box_is_still_blocked():
+    # a long move (15 m) from well outside the rock's box to inside it: the box test must not skip it
+    obs = Obstacles(rocks=(Rock(Circle(0.0, 0.0, 1.0)),))
+    x, y, blocked, _ = constrain_motion(obs, -16.0, 0.0, -1.0 + 1e-12, 0.0)
+    assert blocked and x == pytest.approx(-1.0, abs=2e-3) and x < -1.0
+    x, y, blocked, _ = constrain_motion(obs, -16.0, 0.0, -1.0 - 1e-6, 0.0)
+    assert not blocked and x == -1.0 - 1e-6

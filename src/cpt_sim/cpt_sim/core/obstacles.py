@@ -116,6 +116,27 @@ class Obstacles:
         """Circles (m, 3: x, y, r) and polygon edges (E, 4: x, y, ex, ey) of the rocks."""
         return _arrays([r.shape for r in self.rocks])
 
+    @cached_property
+    def _rock_geom(self) -> tuple[_Geom, ...]:
+        return tuple(_Geom(r.shape) for r in self.rocks)
+
+    @cached_property
+    def _rock_subsets(self) -> dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]]:
+        return {}
+
+    def _rock_arrays_of(self, idx: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """``rock_arrays`` of the rocks ``idx`` only (cached per subset)."""
+        if len(idx) == len(self.rocks):
+            return self.rock_arrays
+        a = self._rock_subsets.get(idx)
+        if a is None:
+            a = self._rock_subsets[idx] = _arrays([self.rocks[i].shape for i in idx])
+        return a
+
+    @cached_property
+    def _kelp_geom(self) -> tuple[tuple[Kelp, _Geom], ...]:
+        return tuple((k, _Geom(k.shape)) for k in self.kelp)
+
     def __bool__(self) -> bool:
         return bool(self.rocks or self.kelp)
 
@@ -132,6 +153,53 @@ def _arrays(shapes: list[Shape]) -> tuple[np.ndarray, np.ndarray]:
     return circ, e
 
 
+#: m, the prefilters below skip a shape only when the query lies this far outside the shape's
+#: bounding box, far beyond any rounding error of the exact tests, so a skipped shape is one whose
+#: exact test provably gives "outside" / "no hit within reach" (results stay bit-identical).
+_PREFILTER_MARGIN = 1.0
+
+
+class _Geom:
+    """Per-shape arrays cached once: the bounding box grown by ``_PREFILTER_MARGIN``, the shape's
+    rows for :func:`ray_hits` and, for a polygon, the vertex / next-vertex arrays of :func:`contains`."""
+
+    __slots__ = ("shape", "x0", "x1", "y0", "y1", "circ", "edges", "v", "w")
+
+    def __init__(self, shape: Shape) -> None:
+        self.shape = shape
+        if isinstance(shape, Circle):
+            lo_x, hi_x, lo_y, hi_y = shape.x - shape.r, shape.x + shape.r, shape.y - shape.r, shape.y + shape.r
+            self.v = self.w = None
+        else:
+            self.v = np.asarray(shape.vertices, dtype=float)
+            self.w = np.roll(self.v, -1, axis=0)
+            lo_x, hi_x = float(self.v[:, 0].min()), float(self.v[:, 0].max())
+            lo_y, hi_y = float(self.v[:, 1].min()), float(self.v[:, 1].max())
+        m = _PREFILTER_MARGIN
+        self.x0, self.x1, self.y0, self.y1 = lo_x - m, hi_x + m, lo_y - m, hi_y + m
+        self.circ, self.edges = _arrays([shape])
+
+    def near_point(self, x: float, y: float) -> bool:
+        return self.x0 <= x <= self.x1 and self.y0 <= y <= self.y1
+
+    def near_box(self, lo_x: float, hi_x: float, lo_y: float, hi_y: float) -> bool:
+        return lo_x <= self.x1 and hi_x >= self.x0 and lo_y <= self.y1 and hi_y >= self.y0
+
+    def within(self, x: float, y: float, reach: float) -> bool:
+        """Whether the (grown) box comes within ``reach`` of (x, y)."""
+        ex = max(self.x0 - x, 0.0, x - self.x1)
+        ey = max(self.y0 - y, 0.0, y - self.y1)
+        return ex * ex + ey * ey <= reach * reach
+
+    def contains_point(self, x: float, y: float) -> bool:
+        """``bool(contains(self.shape, x, y))``, skipping the test far outside the box."""
+        if not self.near_point(x, y):
+            return False
+        if self.v is None:
+            return bool(contains(self.shape, x, y))
+        return bool(_contains_vw(self.v, self.w, np.asarray(x, dtype=float), np.asarray(y, dtype=float)))
+
+
 # ---- geometry ----------------------------------------------------------------------------------
 def contains(shape: Shape, x, y) -> np.ndarray:
     """Whether points (x, y) (broadcast arrays, m) lie strictly inside ``shape`` (even-odd rule)."""
@@ -140,7 +208,11 @@ def contains(shape: Shape, x, y) -> np.ndarray:
     if isinstance(shape, Circle):
         return (x - shape.x) ** 2 + (y - shape.y) ** 2 < shape.r**2
     v = np.asarray(shape.vertices, dtype=float)
-    w = np.roll(v, -1, axis=0)
+    return _contains_vw(v, np.roll(v, -1, axis=0), x, y)
+
+
+def _contains_vw(v: np.ndarray, w: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Even-odd test of points (x, y) against the polygon with vertices v and next vertices w."""
     xs, ys = x[..., None], y[..., None]
     crosses = (v[:, 1] > ys) != (w[:, 1] > ys)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -184,12 +256,12 @@ def ray_hits(circles: np.ndarray, edges: np.ndarray, ox: float, oy: float, dx, d
 
 # ---- motion ------------------------------------------------------------------------------------
 def _inside_rock(obstacles: Obstacles, x: float, y: float) -> bool:
-    return any(bool(contains(r.shape, x, y)) for r in obstacles.rocks)
+    return any(g.contains_point(x, y) for g in obstacles._rock_geom)
 
 
 def kelp_at(obstacles: Obstacles, x: float, y: float) -> Kelp | None:
     """The kelp patch containing (x, y) (the slowest if several overlap), or None."""
-    hits = [k for k in obstacles.kelp if bool(contains(k.shape, x, y))]
+    hits = [k for k, g in obstacles._kelp_geom if g.contains_point(x, y)]
     return min(hits, key=lambda k: k.speed_factor) if hits else None
 
 
@@ -202,7 +274,17 @@ def constrain_motion(obstacles: Obstacles, x0: float, y0: float, x1: float, y1: 
     A start point inside a rock (a mis-placed home) is not constrained, so the vehicle can leave.
     Entanglement (random, stateful) is :class:`ObstacleField`'s.
     """
-    k = kelp_at(obstacles, x0, y0)
+    return _constrain_motion(obstacles, x0, y0, x1, y1, kelp_at(obstacles, x0, y0))
+
+
+def _constrain_motion(obstacles: Obstacles, x0: float, y0: float, x1: float, y1: float, k: Kelp | None
+                      ) -> tuple[float, float, bool, bool]:
+    """:func:`constrain_motion` with the kelp at the start point already known (``kelp_at``).
+
+    Only the rocks whose grown bounding box meets the move's bounding box are ray-cast (any other
+    rock's hit, if any, lies beyond the move's end, s > 1); the minimum over the per-rock hits is the
+    minimum over all rocks' circles and edges, the same float.
+    """
     in_kelp = k is not None
     if in_kelp:
         x1 = x0 + k.speed_factor * (x1 - x0)
@@ -211,8 +293,12 @@ def constrain_motion(obstacles: Obstacles, x0: float, y0: float, x1: float, y1: 
     dist = math.hypot(dx, dy)
     if dist == 0.0 or not obstacles.rocks or _inside_rock(obstacles, x0, y0):
         return x1, y1, False, in_kelp
-    circ, edges = obstacles.rock_arrays
-    s = float(ray_hits(circ, edges, x0, y0, dx, dy)[0])
+    lo_x, hi_x = min(x0, x1), max(x0, x1)
+    lo_y, hi_y = min(y0, y1), max(y0, y1)
+    s = math.inf
+    for g in obstacles._rock_geom:
+        if g.near_box(lo_x, hi_x, lo_y, hi_y):
+            s = min(s, float(ray_hits(g.circ, g.edges, x0, y0, dx, dy)[0]))
     if s > 1.0:
         return x1, y1, False, in_kelp
     s = max(0.0, s - STANDOFF / dist)
@@ -280,7 +366,7 @@ class ObstacleField:
                 and self.rng.random() < -math.expm1(-k.trap_rate * dt)):
             self._stuck_kelp, self._stuck_until, self._stuck_yaw = k, self.t + k.trap_duration, yaw
             return Motion(x0, y0, False, False, True, True)
-        x, y, blocked, in_kelp = constrain_motion(self.obstacles, x0, y0, x1, y1)
+        x, y, blocked, in_kelp = _constrain_motion(self.obstacles, x0, y0, x1, y1, k)
         collided = blocked and not self._in_contact
         self._in_contact = blocked
         self.collisions += int(collided)
@@ -314,6 +400,19 @@ class SonarParams:
         return self.angle_min + self.angle_increment * np.arange(n)
 
 
+_ANGLES: dict[SonarParams, np.ndarray] = {}
+
+
+def _angles(p: SonarParams) -> np.ndarray:
+    a = _ANGLES.get(p)
+    if a is None:
+        if len(_ANGLES) > 64:
+            _ANGLES.clear()
+        a = _ANGLES[p] = p.angles()
+        a.setflags(write=False)
+    return a
+
+
 def sonar_scan(obstacles: Obstacles, x: float, y: float, yaw: float, params: SonarParams | None = None
                ) -> np.ndarray:
     """Ranges (m) of the sonar at pose (x, y, yaw) to the rocks only (kelp gives no echo).
@@ -322,9 +421,17 @@ def sonar_scan(obstacles: Obstacles, x: float, y: float, yaw: float, params: Son
     (REP-117); returns closer than ``range_min`` are reported as ``range_min``.
     """
     p = params or SonarParams()
-    a = yaw + p.angles()
-    circ, edges = obstacles.rock_arrays
-    r = ray_hits(circ, edges, x, y, np.cos(a), np.sin(a))
+    angles = _angles(p)
+    # only the rocks whose grown box comes within range_max: any other rock's echo is beyond
+    # range_max (reported +inf); the minimum over the near rocks' circles and edges is then the
+    # minimum over all of them, the same float
+    near = tuple(i for i, g in enumerate(obstacles._rock_geom) if g.within(x, y, p.range_max))
+    if near:
+        a = yaw + angles
+        circ, edges = obstacles._rock_arrays_of(near)
+        r = ray_hits(circ, edges, x, y, np.cos(a), np.sin(a))
+    else:
+        r = np.full(angles.shape, np.inf)
     r = np.where(r > p.range_max, np.inf, r)
     return np.maximum(r, p.range_min)
 
