@@ -39,7 +39,7 @@ import numpy as np
 from .geometry import wrap_angle
 from .types import Command, Sensing
 
-__all__ = ["AvoidObstacle", "AvoidObstacleParams", "SonarScan", "StuckDetector", "predict_paths"]
+__all__ = ["AvoidObstacle", "AvoidObstacleParams", "SonarScan", "StuckDetector", "lower_wish", "predict_paths"]
 
 NAME = "avoid_obstacle"
 _TWO_PI = 2.0 * math.pi
@@ -152,6 +152,15 @@ class AvoidObstacleParams:
     soft_memory: float = 300.0
     max_soft: int = 16
     track_memory: float = 60.0
+
+
+def lower_wish(commands, order) -> Command | None:
+    """The lower layers' wish for :meth:`AvoidObstacle.notify_wanted`: the highest-priority active
+    command among ``commands`` (``order``: behavior names, low -> high priority), or None.
+
+    The runner and the avoid node both use this rule, so they hand the layer the same wish."""
+    active = [c for c in commands if c.active and c.behavior in order]
+    return max(active, key=lambda c: order.index(c.behavior), default=None)
 
 
 def predict_paths(x: float, y: float, yaw: float, headings, speed: float, turn_rate: float,

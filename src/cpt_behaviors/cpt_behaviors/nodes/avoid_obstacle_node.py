@@ -38,7 +38,7 @@ from rclpy.clock import Clock
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
-from cpt_behaviors.core.avoid_obstacle import AvoidObstacle, AvoidObstacleParams, SonarScan
+from cpt_behaviors.core.avoid_obstacle import AvoidObstacle, AvoidObstacleParams, SonarScan, lower_wish
 from cpt_behaviors.core.types import BEHAVIOR_NAMES, Command, Sensing
 from cpt_behaviors.core.wire import from_ns
 from cpt_behaviors.nodes.behavior_node import BehaviorNode
@@ -112,10 +112,9 @@ class AvoidObstacleNode(BehaviorNode):
         self.seen_tick_ns: int | None = None
         self.pending: tuple[Sensing, int, float] | None = None  # sensing, stamp, wall time it completed
         self.stepped_ns = -1
-        # the lower layers' wish (cores with notify_wanted; without it the wish comes from the guidance);
-        # subscribed either way, so the launcher's discovery check does not depend on the core
+        # the lower layers' wish (no lower layers configured: the wish comes from /cpt/guidance)
         self.lower = lower
-        self.use_wish = bool(lower) and hasattr(self.core, "notify_wanted")
+        self.use_wish = bool(lower)
         self.lower_cmds: dict[int, dict[str, Command]] = {}  # lockstep: per tick
         self.latest_lower: dict[str, tuple[int, Command]] = {}  # timer mode
         self.silent: set[str] = set()
@@ -189,11 +188,6 @@ class AvoidObstacleNode(BehaviorNode):
         self.apply_wanted()
         self.try_step()
 
-    def _wish(self, cmds) -> Command | None:
-        """The highest-priority active lower-layer command (the runner's rule), or None."""
-        active = [c for c in cmds if c.active]
-        return max(active, key=lambda c: self.lower.index(c.behavior), default=None)
-
     def apply_wanted(self, force: bool = False) -> None:
         """Lockstep: once the tick last stepped has all lower-layer answers, that is the wish."""
         ns = self.stepped_ns
@@ -203,7 +197,7 @@ class AvoidObstacleNode(BehaviorNode):
         missing = [n for n in self.lower if n not in got and n not in self.silent]
         if missing and not force:
             return
-        self.core.notify_wanted(self._wish(got.values()))
+        self.core.notify_wanted(lower_wish(got.values(), self.lower))
         self.wanted_ns = ns
         for k in [k for k in self.lower_cmds if k <= ns]:
             del self.lower_cmds[k]
@@ -218,7 +212,7 @@ class AvoidObstacleNode(BehaviorNode):
                 self.diag.count("ticks without a fresh scan")
             if self.use_wish:
                 fresh = [c for ns, c in self.latest_lower.values() if (stamp_ns - ns) * 1e-9 <= self.wanted_timeout]
-                self.core.notify_wanted(self._wish(fresh))
+                self.core.notify_wanted(lower_wish(fresh, self.lower))
             return self.step(s, stamp_ns, scan)
         if self.pending is not None:  # a newer tick before the last one completed: step that one now
             self.diag.count("ticks stepped incomplete")

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpt_behaviors.core.arbiter import Arbiter, ArbiterParams
-from cpt_behaviors.core.avoid_obstacle import AvoidObstacle, SonarScan
+from cpt_behaviors.core.avoid_obstacle import AvoidObstacle, SonarScan, lower_wish
 from cpt_behaviors.core.declare_source import DeclareSource
 from cpt_behaviors.core.find_plume import FindPlume
 from cpt_behaviors.core.maintain_plume import MaintainPlume
@@ -129,8 +129,7 @@ class Mission:
         if self.avoid is not None:
             # the lower layers' wish (their highest active command), so Avoid-Obstacle steers relative
             # to what they want now, not to what they wanted when it took over
-            lower = [c for c in commands[:-1] if c.active]
-            self.avoid.notify_wanted(max(lower, key=lambda c: self.layers.index(c.behavior), default=None))
+            self.avoid.notify_wanted(lower_wish(commands[:-1], self.layers))
             self.avoid.notify_command(result.command)
         if self.trace is not None:
             self.trace.t.append(t)
