@@ -168,7 +168,7 @@ def test_refined_late_fallback_declares_the_most_upflow_dense_lcdp_spot(angle):
     up = [(-1.5 + rng.normal(0, 0.3), rng.normal(0, 0.3)) for _ in range(5)]
     down = [(-25 + rng.normal(0, 0.3), rng.normal(0, 0.3)) for _ in range(8)]
     scatter = [(-rng.uniform(8, 40), rng.uniform(-15, 15)) for _ in range(12)]
-    sc = [p for trio in zip(scatter, down + [None] * 4, up + [None] * 7) for p in trio if p is not None]
+    sc = [p for trio in zip(scatter, down + [None] * 4, up + [None] * 7, strict=True) for p in trio if p is not None]
     seq = _seq(angle, src, sc, dt=30.0)  # 25 LCDPs over 720 s
     no_fb = Refined(DeclareParams(method="refined", refined_fallback_after_s=1e6))
     assert _first(no_fb, seq) is None
@@ -178,7 +178,7 @@ def test_refined_late_fallback_declares_the_most_upflow_dense_lcdp_spot(angle):
     assert math.dist((dec.x, dec.y), src) < 1.5  # the up-flow spot, not the denser one down-flow
     assert dec.n_used == 5
     # without a dense spot (fewer than 5 LCDPs within 2 m anywhere) nothing is declared
-    sparse = [p for trio in zip(scatter, down[:4] + [None] * 8, up[:4] + [None] * 8) for p in trio if p is not None]
+    sparse = [p for trio in zip(scatter, down[:4] + [None] * 8, up[:4] + [None] * 8, strict=True) for p in trio if p is not None]
     assert _first(Refined(), _seq(angle, src, sparse + scatter, dt=30.0)) is None
 
 

@@ -8,7 +8,6 @@ types, one cached class per type.
 
 from __future__ import annotations
 
-
 import struct
 import zlib
 from collections.abc import Iterable, Iterator
