@@ -3,12 +3,14 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 BUILD  := build
-PKGS   := cpt_sim cpt_behaviors cpt_declare cpt_vision cpt_bringup
+PKGS   := cpt_ros cpt_sim cpt_behaviors cpt_declare cpt_peers cpt_vision cpt_viz cpt_bringup
 MSGS   := $(wildcard src/cpt_interfaces/msg/*.msg)
+# tf2_msgs/TFMessage, built only where tf2_msgs is missing (scripts/build_interfaces.sh)
+TF2    := vendor/tf2_msgs/CMakeLists.txt vendor/tf2_msgs/package.xml vendor/tf2_msgs/msg/TFMessage.msg
 # A ROS domain of its own per `make test` run (PID-derived), and discovery on this host only.
 TEST_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(( $$$$ % 90 + 110 ))
 
-.PHONY: setup run test bench lint lock clean
+.PHONY: setup run test bench results lint lock clean colcon
 
 setup: $(VENV)/.packages
 
@@ -19,7 +21,7 @@ $(VENV)/.deps: requirements.txt constraints.txt | $(BIN)/python
 	$(BIN)/pip install --quiet --disable-pip-version-check -c constraints.txt -r requirements.txt
 	@touch $@
 
-$(VENV)/.interfaces: $(VENV)/.deps src/cpt_interfaces/CMakeLists.txt src/cpt_interfaces/package.xml $(MSGS) scripts/build_interfaces.sh
+$(VENV)/.interfaces: $(VENV)/.deps src/cpt_interfaces/CMakeLists.txt src/cpt_interfaces/package.xml $(MSGS) $(TF2) scripts/build_interfaces.sh
 	scripts/build_interfaces.sh $(VENV) $(BUILD)/cpt_interfaces
 	@touch $@
 
@@ -38,6 +40,16 @@ test: setup
 
 bench: setup
 	$(BIN)/cpt bench
+
+# Every figure the README quotes: results/<name>.json + figures, then the README's marked sections
+# (about an hour on 2 idle cores; `cpt results --only NAME` for one, `--list` for all)
+results: setup
+	$(BIN)/cpt results
+
+# Build the whole tree with colcon into the scratch prefix build/colcon (against the venv's ROS
+# wheels) and check that install works on its own; see docs/toolchain.md. Leaves .venv alone.
+colcon: setup
+	scripts/colcon_build.sh $(VENV) $(BUILD)/colcon
 
 lint: setup
 	$(BIN)/ruff check src tests

@@ -6,6 +6,7 @@ import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 import cpt_interfaces.msg as m
+from cpt_ros import discovery
 
 
 def sample_messages():
@@ -25,7 +26,7 @@ def sample_messages():
 
 
 def main():
-    rclpy.init()
+    discovery.init()
     node = rclpy.create_node("cpt_test_publisher")
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     pubs = [(node.create_publisher(type(msg), f"/cpt_test/{type(msg).__name__}", qos), msg) for msg in sample_messages()]

@@ -73,7 +73,7 @@ def test_every_cpt_message_type_round_trips_through_the_bag(tmp_path):
     assert set(got) == set(samples)
     for topic, msg in samples.items():
         assert got[topic] == [msg] * 3, topic
-    assert r.statistics.message_count == 3 * len(samples) == r.message_count
+    assert r.statistics.message_count == 3 * len(samples) == r.message_count == sum(map(len, got.values()))
 
 
 def test_channels_carry_rosbag2_metadata_schema_and_header_stamp(tmp_path):
@@ -163,8 +163,18 @@ def test_truncated_bag_reads_up_to_its_last_complete_chunk(tmp_path):
     assert r.recovery is not None and not r.has_summary
     assert 0 < r.message_count < full.message_count
     got = list(r.messages())
+    assert len(got) == r.message_count  # counted while scanning = what can be read
     assert [m.data for m in got] == [m.data for m in full.messages()][: len(got)]  # a prefix, nothing invented
-    assert full.end_time - r.end_time <= full.duration
+    # what is lost is the chunk the cut fell into (<= chunk_interval = 1 s of log time), nothing before it
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "b.mcap", "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    cut_chunk = next(c for c in chunks if c.chunk_start_offset < cut <= c.chunk_start_offset + c.chunk_length)
+    times = [m.log_time for m in full.messages()]
+    gap = max(b - a for a, b in zip(times, times[1:], strict=False))
+    assert 0 <= cut_chunk.message_end_time - r.end_time <= 1_000_000_000 + gap
+    assert r.end_time < cut_chunk.message_start_time  # the chunks before the cut are all there
     assert r.recovery.lost_bytes == len(data[r.recovery.read_bytes:cut])
     assert "recovered everything up to" in r.recovery.describe()
 

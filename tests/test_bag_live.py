@@ -19,7 +19,8 @@ import rclpy
 from geometry_msgs.msg import PointStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
-rclpy.init()
+from cpt_ros import discovery
+discovery.init()
 node = rclpy.create_node("cpt_test_bag_publisher")
 seq = node.create_publisher(PointStamped, "/cpt_test/seq", QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
 latched = node.create_publisher(String, "/cpt_test/latched", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -70,7 +71,7 @@ def test_record_closes_the_bag_with_statistics_on_sigint_or_sigterm(spawn, tmp_p
     assert rec.wait(timeout=10) == 0
     r = BagReader(bag)
     assert r.recovery is None and r.has_summary
-    assert r.statistics.message_count == r.message_count > 40
+    assert r.statistics.message_count == r.message_count == sum(1 for _ in r.messages()) > 40
     seq = _counters(r)
     assert seq == list(range(seq[0], seq[0] + len(seq)))  # nothing dropped, in order
     assert [m.data for _, m in r.deserialized(["/cpt_test/latched"])] == ["latched"]
@@ -132,7 +133,7 @@ def test_replay_publishes_in_order_with_recorded_qos_and_clock_from_log_time(ros
                              QoSProfile(depth=100))
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
-    player = spawn([procs.executable("cpt"), "replay", str(tmp_path / "r.mcap"), "--rate", "1", "--delay", "1.0"])
+    player = spawn([procs.executable("cpt"), "replay", str(tmp_path / "r.mcap"), "--rate", "1", "--delay", "3.0"])
     t0 = time.monotonic()
     while (player.poll() is None or len(seq) < 50) and time.monotonic() - t0 < 20:
         ex.spin_once(timeout_sec=0.02)
@@ -142,7 +143,7 @@ def test_replay_publishes_in_order_with_recorded_qos_and_clock_from_log_time(ros
                 offered["reliability"] = info.qos_profile.reliability.name
     node.destroy_node()
     assert player.returncode == 0, player.stderr.read()
-    assert seq == [float(k) for k in range(50)]
+    assert seq == [float(k) for k in range(50)], (player.stdout.read(), player.stderr.read())
     assert declared == [20.5]
     assert offered == {"durability": "TRANSIENT_LOCAL", "reliability": "RELIABLE"}
     assert clock and clock == sorted(clock) and set(clock) <= set(log_times)

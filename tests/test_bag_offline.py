@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
 import yaml
 
 from cpt_bringup.bag import BagWriter
@@ -65,8 +66,12 @@ def test_unchanged_parameters_reproduce_the_recorded_declaration_exactly(tmp_pat
     assert cpt_main(["declare-offline", str(tmp_path / "m.mcap"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["declared"] == [dec.x, dec.y] and out["matches_recorded"] is True
-    assert out["method"] == "siz_t" and out["lcdp_count"] == len(_lcdp_points())
-    assert out["t_declare_s"] == dec.t and out["scenario"] == "paper"  # the emitted tick, not log_time
+    assert out["method"] == "siz_t" and out["lcdp_total"] == len(_lcdp_points())
+    upto = 1 + next(i for i, (t, _, _) in enumerate(_lcdp_points()) if abs(t + 0.5 - dec.t) < 1e-9)
+    assert out["lcdp_count"] == out["lcdps_used"] == upto < out["lcdp_total"]  # up to the declaration, as missions
+    assert out["t_declare_stamp_s"] == dec.t and out["scenario"] == "paper"  # the emitted tick, not log_time
+    # no /nav/odom in this bag: the mission starts at its first message
+    assert out["t_declare_s"] == pytest.approx(dec.t - out["t_start_s"]) and out["t_start_s"] > 0
 
 
 def test_up_flow_methods_use_the_flow_carried_by_each_lcdp(tmp_path):
@@ -134,7 +139,7 @@ def test_from_sensors_rederives_lcdps_from_a_track_through_a_plume(tmp_path, cap
     write_sensor_track(tmp_path / "s.mcap")
     assert cpt_main(["declare-offline", str(tmp_path / "s.mcap"), "--from-sensors", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["lcdps_from"] == "sensors" and out["lcdp_count"] >= 5  # one per crossing
+    assert out["lcdps_from"] == "sensors" and out["lcdp_total"] >= 5  # one per crossing
     assert out["recorded_declared"] is None and out["matches_recorded"] is None
     r = declare_offline(tmp_path / "s.mcap", ["behaviors.threshold=5000.0"], from_sensors=True)
     assert r.lcdp_count == 0 and r.declared is None  # nothing above a higher threshold
@@ -163,9 +168,25 @@ def test_bag_with_an_older_lcdp_definition_is_decoded_with_its_own_schema(tmp_pa
             m.flow.x, m.flow.y = 2.0, 0.1
             w.write("/cpt/lcdp", serialize_message(m)[:-8], int((t + 0.5) * 1e9))  # without the new Time
     r = declare_offline(str(old), [])
-    assert r.declared == [dec.x, dec.y] and r.lcdp_count == len(_lcdp_points())
+    assert r.declared == [dec.x, dec.y] and r.lcdp_total == len(_lcdp_points())
     assert any("another definition" in n for n in r.notes)
     assert declare_offline(str(new), []).notes == []
     assert cpt_main(["replay", str(old), "--rate", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "another definition of cpt_interfaces/msg/Lcdp" in err[0]
+
+
+def test_the_shipped_bag_declares_the_recorded_point_with_the_mission_json_meanings(capsys):
+    """bags/paper_seed1.mcap (cpt launch --seed 1 --record): the recorded point again, t_declare_s from the
+    mission start and lcdp_count up to the declaration — the numbers `cpt mission --seed 1 --json` gives."""
+    from pathlib import Path
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "paper_seed1.mcap"
+    assert cpt_main(["declare-offline", str(bag), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["matches_recorded"] is True and out["declared"] == out["recorded_declared"]
+    assert cpt_main(["mission", "--seed", "1", "--json"]) == 0
+    mission = json.loads(capsys.readouterr().out)
+    assert out["declared"] == pytest.approx(mission["declared"], abs=1e-9)
+    assert out["t_declare_s"] == pytest.approx(mission["t_declare_s"], abs=1e-6)
+    assert out["lcdp_count"] == mission["lcdp_count"] and out["lcdp_total"] >= out["lcdp_count"]

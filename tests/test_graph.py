@@ -20,6 +20,8 @@ CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
 
 
 def _cpt(args, ros_domain, timeout=240, **kw):
+    if args[0] == "launch" and "--domain" not in args:
+        args = [*args, "--domain", str(ros_domain)]  # never the launcher's random 1..100 (isolation)
     return subprocess.run(CPT + args, capture_output=True, text=True, timeout=timeout,
                           env=procs.ros_env(ros_domain), **kw)
 
@@ -39,9 +41,11 @@ def test_launch_equals_in_process_mission_for_the_same_seed(seed, method, ros_do
     assert (a["declared"] is None) == (b["declared"] is None)
     if a["declared"] is not None:
         assert math.dist(a["declared"], b["declared"]) <= 1e-9
-    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed", "method"):
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed"):
         assert a[key] == b[key], key
     logs = tmp_path / "run" / "logs"
+    # the declare node itself says which declarator it ran (the JSON's "method" is the scenario's)
+    assert f"declarator {method} " in (logs / "declare_source.log").read_text()
     assert {p.stem for p in logs.glob("*.log")} >= {"sim", "find_plume", "maintain_plume", "reacquire_plume",
                                                    "declare_source", "arbiter"}
     pids = json.loads((tmp_path / "run" / "pids.json").read_text())
@@ -50,10 +54,48 @@ def test_launch_equals_in_process_mission_for_the_same_seed(seed, method, ros_do
             os.kill(pid, 0)
 
 
+@pytest.mark.parametrize("seed, extra, processes, executor", [
+    (2, [], 1, "events"),
+    # rocks, kelp, sonar and Avoid-Obstacle; two composed processes on rclpy's Python executor
+    (3, ["--scenario", "obstacles"], 2, "single"),
+])
+def test_composed_launch_equals_in_process_mission(seed, extra, processes, executor, ros_domain, tmp_path):
+    """--composed: the same nodes in one (or two) processes on one executor give the runner's result."""
+    args = ["--seed", str(seed), "--json", *extra]
+    mission = _cpt(["mission", *args], ros_domain)
+    assert mission.returncode == 0, mission.stderr
+    run = tmp_path / "run"
+    launched = _cpt(["launch", *args, "--composed", "--processes", str(processes), "--executor", executor,
+                     "--run-dir", str(run), "--timeout", "200"], ros_domain)
+    assert launched.returncode == 0, launched.stderr[-2000:]
+    assert "Traceback" not in launched.stderr
+    a, b = json.loads(mission.stdout), json.loads(launched.stdout)
+    assert a["outcome"] == b["outcome"]
+    assert (a["declared"] is None) == (b["declared"] is None)
+    if a["declared"] is not None:
+        assert math.dist(a["declared"], b["declared"]) <= 1e-9
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "collisions", "seed"):
+        assert a.get(key) == b.get(key), key
+    pids = json.loads((run / "pids.json").read_text())
+    composed = sorted(k for k in pids if k.startswith("composed"))
+    assert len(composed) == processes and "sim" not in pids and "arbiter" not in pids  # the nodes share processes
+    logs = "".join((run / "logs" / f"{k}.log").read_text() for k in composed)
+    for name in ("cpt_sim", "cpt_find_plume", "cpt_maintain_plume", "cpt_arbiter", "cpt_declare_source"):
+        assert f"[{name}]" in logs, name  # every node of the mission logged from a composed process
+    if extra:
+        assert "[cpt_avoid_obstacle]" in logs
+    assert "Traceback" not in logs
+    codes = json.loads((run / "exit_codes.json").read_text())
+    assert all(codes[k] == 0 for k in composed), codes  # stopped cleanly by the launcher's SIGINT
+    for pid in pids.values():
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
 def test_killing_find_plume_mid_mission_is_masked_and_reported(ros_domain, tmp_path):
     run = tmp_path / "run"
     p = subprocess.Popen(CPT + ["launch", "--seed", "3", "--json", "--run-dir", str(run), "--set", "t_max=150",
-                                "--timeout", "200"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                "--timeout", "200", "--domain", str(ros_domain)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=procs.ros_env(ros_domain))
     try:
         t0 = time.monotonic()
@@ -71,7 +113,9 @@ def test_killing_find_plume_mid_mission_is_masked_and_reported(ros_domain, tmp_p
     arbiter_log = (run / "logs" / "arbiter.log").read_text()
     assert "find_plume" in arbiter_log and "masking" in arbiter_log
     result = json.loads(out)
-    assert result["outcome"] in ("success", "spurious", "over_time")
+    # the mission ran to its end by the scorer (T_max), not by the simulator giving up on the graph
+    assert "error" not in result, result
+    assert "mission ended" in _read(run / "logs" / "sim.log")
     assert result["dead_nodes"] and "find_plume" in result["dead_nodes"][0]
 
 
@@ -93,6 +137,10 @@ def test_launch_rejects_bad_arguments_in_one_line(ros_domain):
     assert r.returncode == 2 and "--domain" in r.stderr and "Traceback" not in r.stderr
     r = _cpt(["launch", "--set", "declare.eps_tt=3"], ros_domain, timeout=60)
     assert r.returncode == 2 and "declare.eps_t" in r.stderr
+    r = _cpt(["launch", "--processes", "2"], ros_domain, timeout=60)
+    assert r.returncode == 2 and "--composed" in r.stderr and "Traceback" not in r.stderr
+    r = _cpt(["launch", "--composed", "--processes", "0"], ros_domain, timeout=60)
+    assert r.returncode == 2 and "--processes 0" in r.stderr
 
 
 def test_verify_scenario_visits_the_point_and_the_graph_verifies_like_the_runner(ros_domain, tmp_path):
@@ -105,3 +153,51 @@ def test_verify_scenario_visits_the_point_and_the_graph_verifies_like_the_runner
     assert a["verified"] is True and b["verified"] is True  # seed 5 declares within 2 m: the source is in view
     assert a["t_mission_s"] == b["t_mission_s"] and a["declared"] == b["declared"]
     assert "camera fired" in (tmp_path / "run" / "logs" / "sim.log").read_text()
+
+
+def test_a_lost_guidance_message_is_re_requested_and_the_result_is_unchanged(ros_domain, ros_context, tmp_path):
+    """Lockstep survives a lost message: the arbiter's guidance goes through a relay (a node-scoped
+    remap) that drops the answer to one tick; the simulator re-publishes that tick after 1 s, the
+    arbiter answers the repeat with its last guidance, and the mission equals the runner's."""
+    from rclpy import create_node
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from cpt_interfaces.msg import GuidanceCommand
+
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+    node = create_node("lossy_relay", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    from cpt_ros.qos import COMMANDS
+
+    out = node.create_publisher(GuidanceCommand, "/cpt/guidance", COMMANDS)  # the simulator tracks its liveliness
+    seen: dict[int, int] = {}
+
+    def relay(msg):
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        seen[ns] = seen.get(ns, 0) + 1
+        if len(seen) == 50 and seen[ns] == 1:
+            return  # the 50th tick's first answer is lost
+        out.publish(msg)
+
+    node.create_subscription(GuidanceCommand, "/cpt/guidance_raw", relay, qos)
+    p = subprocess.Popen(CPT + ["launch", "--seed", "2", "--json", "--domain", str(ros_domain), "--run-dir",
+                                str(tmp_path / "run"), "--timeout", "200",
+                                "--remap", "cpt_arbiter:/cpt/guidance:=/cpt/guidance_raw"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain))
+    try:
+        while p.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        stdout, stderr = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            procs.stop(p)
+        node.destroy_node()
+    assert p.returncode == 0, stderr[-2000:]
+    assert sorted(seen.values())[-1] >= 2, "no tick was answered twice: nothing was re-requested"
+    mission = _cpt(["mission", "--seed", "2", "--json"], ros_domain)
+    a, b = json.loads(mission.stdout), json.loads(stdout)
+    assert a["outcome"] == b["outcome"] and math.dist(a["declared"], b["declared"]) <= 1e-9
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count"):
+        assert a[key] == b[key], key

@@ -23,7 +23,9 @@ PLUME_MAP = ["--set", "behaviors.plume_map.enabled=true"]
 PLUME_MAP_SEEDS = (6, 24, 11, 1, 5, 8)
 
 
-def _cpt(args, timeout=240, env=None):
+def _cpt(args, timeout=240, env=None, domain=None):
+    if args[0] == "launch" and domain is not None:
+        args = [*args, "--domain", str(domain)]  # never the launcher's random 1..100 (isolation)
     return subprocess.run(CPT + args, capture_output=True, text=True, timeout=timeout, env=env or procs.ros_env())
 
 
@@ -37,11 +39,11 @@ def _assert_same_mission(a: dict, b: dict) -> None:
         assert a[key] == b[key], (key, a[key], b[key])
 
 
-def _mission_and_launch(args: list[str], run_dir, record=None) -> tuple[dict, dict]:
+def _mission_and_launch(args: list[str], run_dir, domain: int, record=None) -> tuple[dict, dict]:
     mission = _cpt(["mission", *args, "--json"])
     assert mission.returncode == 0, mission.stderr[-2000:]
     extra = ["--record", str(record)] if record else []
-    launched = _cpt(["launch", *args, "--json", "--run-dir", str(run_dir), "--timeout", "150", *extra])
+    launched = _cpt(["launch", *args, "--json", "--run-dir", str(run_dir), "--timeout", "150", *extra], domain=domain)
     assert launched.returncode == 0, launched.stderr[-2000:]
     assert "Traceback" not in launched.stderr
     return json.loads(mission.stdout), json.loads(launched.stdout)
@@ -49,10 +51,11 @@ def _mission_and_launch(args: list[str], run_dir, record=None) -> tuple[dict, di
 
 # -- Avoid-Obstacle -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def obstacles_run(tmp_path_factory):
+def obstacles_run(tmp_path_factory, new_domain):
     """The obstacles scenario, seed 3 (a short mission through the rocks), recorded."""
     d = tmp_path_factory.mktemp("obstacles")
-    a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", "3"], d / "run", record=d / "run.mcap")
+    a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", "3"], d / "run", new_domain(),
+                              record=d / "run.mcap")
     return a, b, d
 
 
@@ -84,8 +87,8 @@ def test_obstacles_bag_holds_the_sonar_scans_of_every_tick(obstacles_run):
 
 
 @pytest.mark.parametrize("seed", [5])
-def test_obstacles_second_seed_equals_the_runner(seed, tmp_path):
-    a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", str(seed)], tmp_path / "run")
+def test_obstacles_second_seed_equals_the_runner(seed, tmp_path, ros_domain):
+    a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", str(seed)], tmp_path / "run", ros_domain)
     _assert_same_mission(a, b)
 
 
@@ -105,10 +108,10 @@ def _plume_map_seed() -> int:
 
 
 @pytest.fixture(scope="module")
-def plume_map_run(tmp_path_factory):
+def plume_map_run(tmp_path_factory, new_domain):
     d = tmp_path_factory.mktemp("plume_map")
     seed = _plume_map_seed()
-    a, b = _mission_and_launch(["--seed", str(seed), *PLUME_MAP], d / "run", record=d / "run.mcap")
+    a, b = _mission_and_launch(["--seed", str(seed), *PLUME_MAP], d / "run", new_domain(), record=d / "run.mcap")
     return seed, a, b, d
 
 
@@ -128,7 +131,7 @@ def test_plume_map_bag_has_both_maps_as_occupancy_grids(plume_map_run):
     seed, _, b, d = plume_map_run
     sc = load_scenario("paper")
     sc["behaviors"]["plume_map"]["enabled"] = True
-    grid = PlumeMap(P.behavior_params(sc)["plume_map"].map).grid_info
+    grid = PlumeMap(P.plume_map_params(sc).map).grid_info
     reader = BagReader(d / "run.mcap")
     for topic in ("/cpt/plume_map", "/cpt/source_likelihood"):
         assert reader.topics[topic].type == "nav_msgs/msg/OccupancyGrid", topic
@@ -176,8 +179,9 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import LaserScan
 
-    from cpt_behaviors.core.wire import ns_to_stamp
     from cpt_interfaces.msg import Concentration, GuidanceCommand
+    from cpt_ros.qos import COMMANDS
+    from cpt_ros.wire import ns_to_stamp
 
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     from cpt_behaviors.core.avoid_obstacle import AvoidObstacle
@@ -192,8 +196,9 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
             "cur": node.create_publisher(TwistStamped, "/sensors/current", qos),
             "conc": node.create_publisher(Concentration, "/sensors/fluorometer", qos),
             "scan": node.create_publisher(LaserScan, "/sonar/ranges", qos),
-            "guid": node.create_publisher(GuidanceCommand, "/cpt/guidance", qos),
-            "lower": node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", qos)}
+            # the lockstep chain's profile: the node tracks these writers' liveliness
+            "guid": node.create_publisher(GuidanceCommand, "/cpt/guidance", COMMANDS),
+            "lower": node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", COMMANDS)}
     cmds: dict[int, GuidanceCommand] = {}
     diags = []
     node.create_subscription(GuidanceCommand, "/cpt/cmd/avoid_obstacle",
@@ -289,13 +294,14 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
         for st in arr.status:
             if "cpt_avoid_obstacle" in st.name:
                 counts.update({kv.key: kv.value for kv in st.values})
-    rejected = {k: int(v) for k, v in counts.items() if k.startswith("rejected /sonar/ranges")}
-    assert len(rejected) == 3 and sum(rejected.values()) == 3, counts
-    assert any("10 ranges" in k for k in rejected) and any("angle_increment" in k for k in rejected)
+    # one diagnostics key per reason (a fixed set), the detail of each rejection in the log
+    rejected = {k: int(v) for k, v in counts.items() if k.startswith("rejected sonar/ranges")}
+    assert rejected == {"rejected sonar/ranges: unusable scan geometry": 3}, counts
     assert int(counts.get("scan beams NaN (no return)", 0)) == 30, counts
     assert int(counts.get("scan beams -inf (too close, as range_min)", 0)) == 1, counts
     assert int(counts.get("ticks without sonar", 0)) == 3, counts
-    assert "ticks stepped incomplete" not in counts, counts
+    assert "inputs masked as silent" not in counts, counts
     procs.stop(p)
     err = p.stderr.read()
-    assert "rejected /sonar/ranges message" in err and "Traceback" not in err
+    assert "rejected sonar/ranges message" in err and "Traceback" not in err
+    assert "10 ranges" in err or "angle_increment" in err  # the detail is logged (throttled), not a key

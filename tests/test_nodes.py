@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import subprocess
 import sys
 import time
@@ -16,9 +17,10 @@ from rclpy import create_node
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from cpt_behaviors.core.wire import quaternion_from_yaw
 from cpt_bringup import procs
+from cpt_bringup.core.layers import LAYERS, by_name
 from cpt_interfaces.msg import Concentration, GuidanceCommand
+from cpt_ros.wire import quaternion_from_yaw
 
 pytestmark = pytest.mark.graph
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -70,12 +72,16 @@ def _diag_counts(msgs, node_name):
     return out
 
 
-def test_bad_sensor_messages_are_rejected_counted_and_survived(ros_context, spawn):
-    p = spawn([procs.executable("cpt_find_plume_node"), "--ros-args", "-p", "reliable_sensors:=true"])
+@pytest.mark.parametrize("layer", [la.name for la in LAYERS])
+def test_bad_sensor_messages_are_rejected_counted_and_survived(layer, ros_context, spawn):
+    """Every layer node (the registry's): NaN/inf, a NaN pose and stamps going backwards are rejected and
+    counted by reason (finite readings below zero are valid, counted); the node keeps answering every
+    tick, never a traceback."""
+    p = spawn([procs.executable(by_name(layer).executable), "--ros-args", "-p", "reliable_sensors:=true"])
     veh = Vehicle(ros_context, "/sensors/")
     veh.odom = veh.node.create_publisher(Odometry, "/nav/odom", RELIABLE)
     cmds, diags = [], []
-    veh.node.create_subscription(GuidanceCommand, "/cpt/cmd/find_plume", cmds.append, RELIABLE)
+    veh.node.create_subscription(GuidanceCommand, f"/cpt/cmd/{layer}", cmds.append, RELIABLE)
     veh.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, RELIABLE)
     t0 = time.monotonic()
     while veh.conc.get_subscription_count() == 0 or veh.odom.get_subscription_count() == 0:
@@ -87,7 +93,8 @@ def test_bad_sensor_messages_are_rejected_counted_and_survived(ros_context, spaw
     veh.spin(0.3)
     veh.publish(**{**good, "c": math.nan})
     veh.publish(**{**good, "c": math.inf})
-    veh.publish(**{**good, "c": -5.0})
+    for k in range(40):  # background noise below zero (a valid reading) and garbage, each value different
+        veh.publish(**{**good, "c": -0.01 * (k + 1) if k % 2 else (math.nan if k % 4 else -math.inf)})
     veh.publish(**{**good, "odom_xy": (math.nan, 0.0)})
     old = veh.now()
     old.sec -= 10
@@ -98,29 +105,36 @@ def test_bad_sensor_messages_are_rejected_counted_and_survived(ros_context, spaw
         veh.spin(0.1)
     veh.spin(1.5)  # one diagnostics period
     assert p.poll() is None, "node died on bad input"
-    counts = _diag_counts(diags, "cpt_find_plume")
-    assert int(counts.get("rejected /sensors/fluorometer: non-finite concentration", 0)) >= 2
-    assert int(counts.get("rejected /sensors/fluorometer: negative concentration -5", 0)) >= 1
-    assert int(counts.get("rejected /nav/odom: non-finite pose", 0)) >= 1
+    counts = _diag_counts(diags, f"cpt_{layer}")
+    assert int(counts.get("rejected sensors/fluorometer: non-finite concentration", 0)) >= 2
+    assert int(counts.get("fluorometer readings below zero (used as they are)", 0)) >= 10  # valid, counted
+    assert not any("negative" in k for k in counts), counts
+    assert len(counts) < 30 and not any(any(ch.isdigit() for ch in k) for k in counts), counts  # reasons, not values
+    assert int(counts.get("rejected nav/odom: non-finite pose", 0)) >= 1
     backwards = [k for k in counts if "stamp went backwards" in k]
     assert backwards, counts
-    assert any(c.active for c in cmds[n_bad:]), "no active Find-Plume command after good data resumed"
+    assert len(cmds) >= n_bad + 10, "the node stopped answering after the bad data"
+    if layer == "find_plume":
+        assert any(c.active for c in cmds[n_bad:]), "no active Find-Plume command after good data resumed"
     procs.stop(p)
     err = p.stderr.read()
-    assert "rejected /sensors/fluorometer message: non-finite concentration" in err
+    assert "rejected sensors/fluorometer message: non-finite concentration" in err
     assert err.count("non-finite concentration") == 1, "warnings are throttled"
     assert "Traceback" not in err
 
 
 def test_no_sim_graph_runs_on_remapped_vehicle_topics_and_declares(ros_context, ros_domain, tmp_path):
-    """`cpt launch --no-sim` on /auv/* topics: commands come back and six LCDPs near P declare P."""
+    """`cpt launch --no-sim` on /auv/* topics: commands come back and six LCDPs near P declare P; home, the
+    arbiter holds and (--keep-alive) the graph stays up until SIGINT. The launcher starts with SIGINT
+    ignored, as a background job of a non-interactive shell does (CI, a script's `&`): it stops anyway."""
     launcher = subprocess.Popen(
         [sys.executable, "-m", "cpt_bringup.cli.main", "launch", "--no-sim", "--json", "--domain", str(ros_domain),
          "--run-dir", str(tmp_path / "run"), "--timeout", "90",
          "--remap", "/nav/odom:=/auv/odom", "--remap", "/sensors/current:=/auv/current",
          "--remap", "/sensors/fluorometer:=/auv/fluorometer",
-         "--set", "behaviors.lambda_s=0.5", "--set", "mission.home_radius=5"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain))
+         "--set", "behaviors.lambda_s=0.5", "--set", "mission.home_radius=5", "--keep-alive"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     try:
         veh = Vehicle(ros_context, "/auv/")
         guidance, declared = [], []
@@ -152,6 +166,12 @@ def test_no_sim_graph_runs_on_remapped_vehicle_topics_and_declares(ros_context, 
             veh.publish(80.0, -30.0, 0.0, 2.0, 0.0, 0.0)
             veh.spin(0.1)
         assert any(g.behavior == "declare_source" for g in guidance)
+        for _ in range(30):  # --keep-alive: complete, yet the graph stays up and holds the vehicle
+            veh.publish(80.0, -30.0, 0.0, 2.0, 0.0, 0.0)
+            veh.spin(0.1)
+        assert launcher.poll() is None, "--keep-alive: the launcher left after completion"
+        assert guidance[-1].behavior == "hold" and guidance[-1].speed == 0.0
+        launcher.send_signal(signal.SIGINT)
         out, err = launcher.communicate(timeout=60)
     finally:
         if launcher.poll() is None:
@@ -160,3 +180,74 @@ def test_no_sim_graph_runs_on_remapped_vehicle_topics_and_declares(ros_context, 
     result = json.loads(out)
     assert result["declared"] == pytest.approx([d.x, d.y])
     assert result["lcdp_count"] >= 6 and result["t_mission_s"] is not None
+    assert result["mission_complete"] is True and result["mission_state"] == "complete"
+    assert "seed" not in result and result["outcome"] is None and result["aborted"] is None
+
+
+def test_a_runtime_parameter_change_is_refused_with_a_reason(ros_context, spawn):
+    """Parameters are read at start-up (frozen cores): set_parameters answers with the reason."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    spawn([procs.executable("cpt_find_plume_node"), "--ros-args", "-r", "__node:=fp_params"])
+    node = create_node("param_probe", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    client = AsyncParameterClient(node, "fp_params")
+    assert client.wait_for_services(timeout_sec=30.0)
+    fut = client.set_parameters([Parameter("speed", value=1.0)])
+    ex.spin_until_future_complete(fut, timeout_sec=10.0)
+    (res,) = fut.result().results
+    assert not res.successful and "read at start-up" in res.reason
+    fut = client.get_parameters(["speed"])
+    ex.spin_until_future_complete(fut, timeout_sec=10.0)
+    assert fut.result().values[0].double_value == 2.5  # unchanged: the paper's Find-Plume speed
+    node.destroy_node()
+
+
+def test_arbiter_locks_mask_lower_inputs_through_the_node(ros_context, spawn):
+    """A lock on cpt/lock/pause (priority of declare_source) masks find_plume: safe stop; released, the
+    find_plume command wins again (twist_mux semantics, timer mode on wall time)."""
+    spawn([procs.executable("cpt_arbiter_node"), "--ros-args", "-p", "inputs:=[find_plume,declare_source]",
+           "-p", "timeouts:=[5.0,5.0]", "-p", "locks:=[pause]", "-p", "lock_priorities:=[1]"])
+    from std_msgs.msg import Bool
+
+    node = create_node("lock_probe", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    cmd = node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", RELIABLE)
+    lock = node.create_publisher(Bool, "/cpt/lock/pause", RELIABLE)
+    odom = node.create_publisher(Odometry, "/nav/odom", RELIABLE)  # the arbiter commands nothing before navigation
+    got: list[GuidanceCommand] = []
+    node.create_subscription(GuidanceCommand, "/cpt/guidance", got.append, RELIABLE)
+
+    def spin(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            o = Odometry()
+            o.header.stamp = node.get_clock().now().to_msg()
+            o.pose.pose.orientation.w = 1.0
+            odom.publish(o)
+            ex.spin_once(timeout_sec=0.01)
+
+    t0 = time.monotonic()
+    while cmd.get_subscription_count() == 0 or lock.get_subscription_count() == 0 or not got:
+        assert time.monotonic() - t0 < 30, "arbiter not up"
+        spin(0.05)
+
+    def send_and_watch(seconds=0.6):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            m = GuidanceCommand(behavior="find_plume", active=True, heading=1.0, speed=2.5)
+            m.header.stamp = node.get_clock().now().to_msg()
+            cmd.publish(m)
+            spin(0.05)
+        return got[-1]
+
+    assert send_and_watch().behavior == "find_plume"
+    lock.publish(Bool(data=True))
+    last = send_and_watch()
+    assert last.behavior == "stop" and last.speed == 0.0
+    lock.publish(Bool(data=False))
+    assert send_and_watch().behavior == "find_plume"
+    node.destroy_node()

@@ -30,8 +30,8 @@ class Harness:
         from rclpy.node import Node
         from sensor_msgs.msg import Image
 
-        from cpt_behaviors.nodes.common import RELIABLE
         from cpt_interfaces.msg import SourceVerification
+        from cpt_ros.qos import RELIABLE
 
         self.node = Node("verification_test", context=ctx)
         self.pub = self.node.create_publisher(Image, "/camera/image_raw", RELIABLE)
@@ -72,7 +72,7 @@ def node_proc(spawn):
 
 
 def test_node_verifies_a_frame_with_the_source_and_rejects_one_without(ros_context, node_proc, frames):
-    from cpt_vision.nodes.image_msgs import camera_msgs
+    from cpt_ros.images import camera_msgs
 
     with_source, without = frames
     h = Harness(ros_context)
@@ -99,7 +99,7 @@ def test_node_verifies_a_frame_with_the_source_and_rejects_one_without(ros_conte
 def test_node_survives_bad_frames_and_still_processes_the_next_good_one(ros_context, node_proc, frames):
     from sensor_msgs.msg import Image
 
-    from cpt_vision.nodes.image_msgs import header, image_msg
+    from cpt_ros.images import header, image_msg
 
     with_source, _ = frames
     h = Harness(ros_context)
@@ -120,7 +120,7 @@ def test_node_survives_bad_frames_and_still_processes_the_next_good_one(ros_cont
     # the rejections are counted in /diagnostics (published once a second)
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from cpt_behaviors.nodes.common import RELIABLE
+    from cpt_ros.qos import RELIABLE
 
     counts: dict[str, str] = {}
 

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -15,8 +16,10 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>cpt_interfaces</exec_depend>
+  <exec_depend>cpt_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>cpt_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -25,6 +25,7 @@ setup(
             'cpt_plume_map_node = cpt_behaviors.nodes.plume_map_node:main',
             'cpt_avoid_obstacle_node = cpt_behaviors.nodes.avoid_obstacle_node:main',
             'cpt_arbiter_node = cpt_behaviors.nodes.arbiter_node:main',
+            'cpt_geofence_node = cpt_behaviors.nodes.geofence_node:main',
         ],
     },
 )

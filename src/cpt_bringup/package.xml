@@ -8,12 +8,18 @@
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cpt_interfaces</exec_depend>
+  <exec_depend>cpt_ros</exec_depend>
   <exec_depend>cpt_sim</exec_depend>
   <exec_depend>cpt_behaviors</exec_depend>
   <exec_depend>cpt_declare</exec_depend>
+  <exec_depend>cpt_peers</exec_depend>
   <exec_depend>cpt_vision</exec_depend>
+  <exec_depend>cpt_viz</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

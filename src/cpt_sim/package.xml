@@ -10,6 +10,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -18,7 +20,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>cpt_interfaces</exec_depend>
-  <exec_depend>cpt_behaviors</exec_depend>
+  <exec_depend>cpt_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

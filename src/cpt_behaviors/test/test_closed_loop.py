@@ -7,6 +7,7 @@ import pytest
 
 from cpt_behaviors.core import (
     Arbiter,
+    ArbiterParams,
     DeclareSource,
     FindPlume,
     MaintainPlume,
@@ -27,7 +28,7 @@ def test_layers_trace_a_toy_plume_to_its_source_from_home(vehicle_cls, angle, sr
     rng = np.random.default_rng(1)
     src = np.array(src)
     fp, mp, rp, ds = FindPlume(), MaintainPlume(), ReacquirePlume(), DeclareSource()
-    arb = Arbiter()
+    arb = Arbiter(ArbiterParams.from_order(("find_plume", "maintain_plume", "reacquire_plume", "declare_source")))
     veh = vehicle_cls(80.0, -30.0, max_turn_rate=1.0)
     a = math.radians(angle)
     e = np.array([math.cos(a), math.sin(a)])

@@ -67,7 +67,8 @@ def test_find_plume_legs_are_cross_flow_tilted_upflow_for_rotated_flow(vehicle_c
     veh = vehicle_cls(50.0, 0.0)
     cmd = fp.step(veh.sense(0.0, flow(angle)))
     rel = abs(math.degrees(wrap_angle(cmd.heading - upflow(angle))))
-    assert rel == pytest.approx(90.0 - 15.0, abs=1e-6)
+    assert rel == pytest.approx(90.0 - math.degrees(fp.params.sweep_angle), abs=1e-6)  # 0.2618 rad = 15°
+    assert fp.params.sweep_angle == pytest.approx(math.radians(15.0), abs=1e-4)
 
 
 def test_find_plume_uses_filtered_flow_not_a_single_noisy_sample(vehicle_cls, flow, upflow):

@@ -1,5 +1,6 @@
-"""Construct-Plume-Map: the HMM against brute-force Bayes on hand-built grids, its concentration near
-the true source on a simulated detection history, its cost per update, and the behavior's switching."""
+"""Construct-Plume-Map: the HMM against brute-force Bayes on hand-built grids, the compiled update
+against a dense numpy formulation of the same model tick by tick, its concentration near the true
+source on a simulated detection history, its cost per update, and the behavior's switching."""
 
 import itertools
 import math
@@ -8,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from cpt_behaviors.core.geometry import FlowFilter
 from cpt_behaviors.core.plume_map import (
     PlumeMap,
     PlumeMapBehavior,
@@ -128,6 +130,113 @@ def test_single_cell_presence_is_the_two_state_hmm():
         assert pm.presence[0, 0] == pytest.approx(alpha[1], abs=1e-12)
 
 
+class _DenseReference:
+    """The map's update written with dense matrices, one numpy operation at a time: the transitions
+    as (n × n) matrices (``_dense_axis``), the backward pass as dense mat-vec chains summed as outer
+    products, the posterior normalised by numpy. Slow, and independent of the kernels' loops."""
+
+    def __init__(self, p: PlumeMapParams):
+        self.p = p
+        self.nx = math.ceil((p.x_max - p.x_min) / p.cell - 1e-9)
+        self.ny = math.ceil((p.y_max - p.y_min) / p.cell - 1e-9)
+        self.log_prior = np.full((self.ny, self.nx), -math.log(self.nx * self.ny))
+        self.flow = FlowFilter(p.flow_tau)
+        self.presence = np.zeros((self.ny, self.nx))
+        self.loglik = np.zeros((self.ny, self.nx))
+        self.source = np.exp(self.log_prior)
+        self.hist = []  # (h, Tx, Ty), chronological
+        self.hist_s = 0.0
+        self.t = None
+        self.max_steps = (0, 0)  # most sub-steps: of an update (gaps), of an axis operator (strong flow)
+
+    def update(self, s, z):
+        p = self.p
+        u, v = self.flow.update(s.t, s.flow_u, s.flow_v)
+        h = 0.0 if self.t is None else s.t - self.t
+        if self.t is not None and h <= 0.0:
+            return
+        self.t = s.t
+        if not (math.isfinite(u) and math.isfinite(v)):
+            u = v = 0.0
+        n_sub = max(1, math.ceil(h / p.max_dt - 1e-12))
+        for _ in range(n_sub):
+            hs = h / n_sub
+            self.max_steps = (max(self.max_steps[0], n_sub), max(self.max_steps[1], axis_operator(u, p.spread, hs, p.cell)[0]))
+            tx = _dense_axis(axis_operator(u, p.spread, hs, p.cell), self.nx)
+            ty = _dense_axis(axis_operator(v, p.spread, hs, p.cell), self.ny)
+            self.hist.append((hs, tx, ty))
+            self.hist_s += hs
+            while len(self.hist) > 1 and self.hist_s - self.hist[0][0] >= p.window - 1e-9:
+                self.hist_s -= self.hist.pop(0)[0]
+            moved = ty @ self.presence @ tx.T
+            q = -np.expm1(-p.release_rate * hs * self.source)
+            self.presence = 1.0 - (1.0 - np.minimum(moved, 1.0)) * (1.0 - q)
+        ix, iy = math.floor((s.x - p.x_min) / p.cell), math.floor((s.y - p.y_min) / p.cell)
+        if not (0 <= ix < self.nx and 0 <= iy < self.ny):
+            return
+        m = self.presence[iy, ix]
+        a, b = (p.p_detect, p.p_false) if z else (1.0 - p.p_detect, 1.0 - p.p_false)
+        self.presence[iy, ix] = a * m / (a * m + b * (1.0 - m))
+        mu = np.zeros((self.ny, self.nx))
+        fx, fy = np.eye(self.nx)[ix], np.eye(self.ny)[iy]
+        for hs, tx, ty in reversed(self.hist):  # newest first: emission i moved by the newer transitions
+            mu += p.release_rate * hs * np.outer(fy, fx)
+            fx, fy = tx.T @ fx, ty.T @ fy
+        p1 = p.p_false + (p.p_detect - p.p_false) * (1.0 - np.exp(-mu))
+        self.loglik += p.evidence_weight * np.log(p1 if z else 1.0 - p1)
+        lp = self.log_prior + self.loglik
+        w = np.exp(lp - lp.max())
+        self.source = w / w.sum()
+
+
+def _random_history(seed, n, area=(0.0, 30.0, -10.0, 10.0)):
+    """Seeded ticks with gaps (several sub-steps), strong flow (several operator sub-steps), flow
+    reversals, a slack current, detections and positions outside the grid."""
+    rng = np.random.default_rng(seed)
+    t = 0.0
+    for k in range(n):
+        t += 0.1 if k % 7 else rng.choice([0.1, 0.35, 2.3])
+        u = rng.normal(2.0, 0.5) if k < n // 2 else rng.normal(-6.0, 1.0)
+        v = rng.normal(0.0, 0.8) if k % 11 else math.nan
+        x, y = rng.uniform(area[0] - 3, area[1] + 3), rng.uniform(area[2] - 3, area[3] + 3)
+        yield Sensing(t, x, y, 0.0, u, v, 0.0), bool(rng.random() < 0.15)
+
+
+@pytest.mark.parametrize("history", ["random", "simulated"])
+def test_compiled_update_equals_the_dense_formulation_tick_by_tick(history):
+    if history == "random":
+        p = PlumeMapParams(x_min=0.0, x_max=30.0, y_min=-10.0, y_max=10.0, cell=2.0, window=8.0, max_dt=1.0)
+        ticks = list(_random_history(3, 400))
+    else:  # the defaults (40 x 40 cells, 600 transitions) on a simulated mission's first 80 s
+        p = PlumeMapParams()
+        ticks = list(itertools.islice(_lawnmower_history(seed=1), 800))
+    pm, ref = PlumeMap(p), _DenseReference(p)
+    worst_presence = worst_source = 0.0
+    for k, (s, z) in enumerate(ticks):
+        pm.update(s, z)
+        ref.update(s, z)
+        if k % 5 == 0 or k == len(ticks) - 1:
+            worst_presence = max(worst_presence, float(np.abs(pm.presence - ref.presence).max()))
+            worst_source = max(worst_source, float(np.abs(pm.source - ref.source).max()))
+    assert pm.window_transitions == len(ref.hist)
+    if history == "random":
+        assert min(ref.max_steps) > 1  # both kinds of sub-steps were exercised
+    assert pm.n_detections > 5
+    assert worst_presence < 1e-9 and worst_source < 1e-9, (worst_presence, worst_source)
+    cell = pm.cell_of(12.0, 1.0)
+    np.testing.assert_allclose(pm.expected_filaments(cell), _dense_mu(ref, cell), rtol=1e-9, atol=1e-12)
+
+
+def _dense_mu(ref, cell):
+    iy, ix = cell
+    mu = np.zeros((ref.ny, ref.nx))
+    fx, fy = np.eye(ref.nx)[ix], np.eye(ref.ny)[iy]
+    for hs, tx, ty in reversed(ref.hist):
+        mu += ref.p.release_rate * hs * np.outer(fy, fx)
+        fx, fy = tx.T @ fx, ty.T @ fy
+    return mu
+
+
 def _lawnmower_history(seed, legs=(70.0, 55.0, 40.0, 30.0, 25.0), half_width=25.0):
     """A seeded simulated mission (cpt_sim World, paper scenario) with a scripted vehicle: cross-flow
     legs at the given x, closing in on the source; yields (Sensing, detected) per 0.1 s tick."""
@@ -174,7 +283,7 @@ def test_update_cost_on_the_100_m_area_fits_a_control_tick():
     for k in range(700, 700 + n):
         pm.update(Sensing(0.1 * k, 50.0, 0.0, 0.0, 2.0, 0.1, 0.0), k % 50 == 0)
     us = 1e6 * (time.perf_counter() - t0) / n
-    print(f"plume map update: {us:.0f} us ({pm.nx}x{pm.ny} cells, {pm._end - pm._start} transitions)")
+    print(f"plume map update: {us:.0f} us ({pm.nx}x{pm.ny} cells, {pm.window_transitions} transitions)")
     assert us < 5000.0  # well under the 100 ms tick even on a loaded 2-core machine
 
 

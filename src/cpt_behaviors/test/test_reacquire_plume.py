@@ -92,3 +92,30 @@ def test_petal_waypoints_close_on_p():
     assert len(pts) == 8 and pts[-1] == (1.0, 2.0)
     far = max(pts, key=lambda q: math.hypot(q[0] - 1.0, q[1] - 2.0))
     assert math.hypot(far[0] - 1.0, far[1] - 2.0) == pytest.approx(10.0)
+
+
+def test_planned_petals_are_the_waypoints_then_flown(vehicle_cls, flow):
+    """With a steady flow the plan shown while returning to P is exactly every petal then flown,
+    and it shrinks to the rest of the current leg as the cloverleaf goes on (display only)."""
+    rp = ReacquirePlume()
+    f = flow(0.0)
+    veh = vehicle_cls(30.0, 10.0, yaw=math.pi / 2, max_turn_rate=1.0)
+    plan0, flown, phases_seen = None, {}, []
+    for k in range(1200):
+        t = k * 0.1
+        if t < 1.0:
+            veh.x, veh.y = 30.0, 10.0
+        cmd = rp.step(Sensing(t, veh.x, veh.y, veh.yaw, f[0], f[1], 10.0 if t < 1.0 else 0.0))
+        plan = rp.planned_petals()
+        if rp.phase == "return" and plan0 is None:
+            plan0 = plan
+        if rp.phase.startswith("petal_") and rp.phase not in flown:
+            flown[rp.phase] = plan[0]  # the current petal, as the core steers along it
+        phases_seen.append(rp.phase)
+        if t >= 1.0:
+            veh.apply(cmd if cmd.active else type(cmd)("maintain_plume", True, veh.yaw, 2.0), 0.1)
+    assert plan0 is not None and len(plan0) == 1 + len(rp.params.leaf_angles)  # P, then each petal
+    assert plan0[0] == [(30.0, 10.0)]
+    for k in range(len(rp.params.leaf_angles)):
+        assert np.allclose(plan0[1 + k], flown[f"petal_{k}"], atol=1e-9), k
+    assert "done" in phases_seen and rp.planned_petals() == []

@@ -3,13 +3,20 @@
 No ros2launch exists here, so cpt starts its own graph: it writes one params file per node
 (from the same dataclasses the in-process runner uses), spawns the console scripts with
 ``--ros-args --params-file``, waits until every node and topic match has been discovered
-(naming what is missing on timeout), starts the simulator, collects /sim/mission_result and
+(naming what is missing on timeout), starts the simulator, collects sim/mission_result and
 tears everything down (SIGINT -> SIGTERM -> SIGKILL with deadlines). Each node's log stays in
-the run folder.
+the run folder. Topic names are relative: with ``namespace`` every node (and the launcher's own)
+runs in it, so two graphs can share one ROS domain.
+
+Composed (``composed=True``, ``cpt launch --composed``): the same nodes, built by their own
+executables' ``main``, with the same params files, names, namespace and remaps, run in one process
+(or ``processes`` processes) on one executor each (``cpt_bringup.composed``); the observers (viz,
+Foxglove bridge, recorder) stay processes of their own at a low CPU priority.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import random
@@ -21,9 +28,12 @@ from pathlib import Path
 import yaml
 
 from cpt_bringup import procs
+from cpt_bringup.core import layers as L
 from cpt_bringup.core import params as P
-from cpt_bringup.core.mission import BEHAVIORS
 from cpt_bringup.errors import CptError
+from cpt_ros import topics as T
+from cpt_ros.node_options import EXECUTOR_ENV
+from cpt_ros.types import IoParams
 
 
 @dataclass(frozen=True)
@@ -34,89 +44,116 @@ class NodeSpec:
 
 
 SIM = NodeSpec("sim", "cpt_sim_node", "cpt_sim")
-BEHAVIOR_NODES = (
-    NodeSpec("find_plume", "cpt_find_plume_node", "cpt_find_plume"),
-    NodeSpec("maintain_plume", "cpt_maintain_plume_node", "cpt_maintain_plume"),
-    NodeSpec("reacquire_plume", "cpt_reacquire_plume_node", "cpt_reacquire_plume"),
-    NodeSpec("declare_source", "cpt_declare_source_node", "cpt_declare_source"),
-    NodeSpec("arbiter", "cpt_arbiter_node", "cpt_arbiter"),
-)
-#: the optional layers (P.behaviors_for adds them to a scenario), each a behavior node of its own
-LAYER_NODES = {
-    "plume_map": NodeSpec("plume_map", "cpt_plume_map_node", "cpt_plume_map"),
-    "avoid_obstacle": NodeSpec("avoid_obstacle", "cpt_avoid_obstacle_node", "cpt_avoid_obstacle"),
-}
+ARBITER = NodeSpec("arbiter", "cpt_arbiter_node", "cpt_arbiter")
 RECORDER = NodeSpec("recorder", "cpt_recorder_node", "cpt_recorder")
 VERIFIER = NodeSpec("verification", "cpt_source_verification_node", "cpt_source_verification")
+VIZ = NodeSpec("viz", "cpt_viz_node", "cpt_viz")
+FOXGLOVE = NodeSpec("foxglove", "cpt_foxglove_bridge_node", "cpt_foxglove_bridge")
+#: what Python writes before an uncaught exception: a node that logged one did not stop cleanly
+TRACEBACK = "Traceback (most recent call last)"
+#: observers: nothing waits for them, so they run at a lower CPU priority and take the graph's idle
+#: gaps (their reliable keep-last histories absorb the lag) instead of turns from the lockstep nodes
+OBSERVERS = ("recorder", "viz", "foxglove")
+
+
+def viz_topics(sim: bool) -> dict[str, tuple[int, int]]:
+    """What cpt_viz_node publishes (relative topic -> (publishers, subscribers) to discover)."""
+    out = {T.TF: (1, 0), T.TF_STATIC: (1, 0), T.MARKERS: (1, 0)}
+    if sim:
+        out.update({T.SIM_FILAMENTS: (1, 0), T.SIM_FLOW: (1, 0)})
+    return out
+
+
+def viz_parameters(scenario: dict, seed: int, io: dict, sim: bool) -> dict:
+    """cpt_viz_node's parameters: home, obstacles, and in simulation the world (``sim.*``, the
+    simulator's values, for the plume replica)."""
+    out = {**io, "simulation": sim, "home": [float(v) for v in scenario["home"]]}
+    if scenario["obstacles"]:
+        out["obstacles_yaml"] = yaml.safe_dump(scenario["obstacles"], sort_keys=False)
+    if sim:
+        out["sim"] = P.flatten(P.sim_params(scenario, seed), skip=("obstacles",))
+    return out
 
 
 def layer_specs(scenario: dict) -> tuple[NodeSpec, ...]:
-    """Node specs of the scenario's optional layers, in P.behaviors_for (priority) order."""
-    return tuple(LAYER_NODES[b] for b in P.behaviors_for(scenario) if b in LAYER_NODES)
+    """Node specs of the scenario's layers, in registry (priority) order."""
+    return tuple(NodeSpec(la.name, la.executable, la.node_name) for la in L.layers_for(scenario))
+
+
+def _input_topics(layer: L.Layer, lower: tuple[str, ...]) -> list[str]:
+    """The topics a layer node subscribes to, from its core's declared inputs (``cpt_ros.layer_node``)."""
+    out: list[str] = []
+    for inp in layer.inputs:
+        out += {"sensing": list(T.SENSOR_TOPICS), "scan": [T.SONAR], "command": [T.GUIDANCE], "lcdp": [T.LCDP],
+                "wanted": [T.cmd(n) for n in lower]}[inp.name]
+    return out
 
 
 def sim_topics(scenario: dict) -> dict[str, tuple[int, int]]:
-    """topic -> (min publishers, min subscribers) that must be discovered before the mission starts."""
-    layers = P.behaviors_for(scenario)
-    n_extra = len(layer_specs(scenario))
-    n_sensor = len(BEHAVIOR_NODES) + n_extra  # every behavior, Declare-Source and the arbiter read odometry
-    avoid = "avoid_obstacle" in layers
-    topics = {
-        "/clock": (1, 0),  # lockstep nodes take time from stamps; free-running ones subscribe
-        "/nav/odom": (1, n_sensor),
-        "/sensors/current": (1, n_sensor - 1),
-        "/sensors/fluorometer": (1, n_sensor - 1),
-        "/cpt/guidance": (1, 2 if avoid else 1),  # the vehicle, and Avoid-Obstacle's notify_command
-        "/cpt/lcdp": (1, 2),
-        "/cpt/declared_source": (1, 1),
-        "/cpt/mission_complete": (1, 1),
-        **{f"/cpt/cmd/{b}": (1, 1) for b in layers},
-    }
-    if avoid:
-        topics["/sonar/ranges"] = (1, 1)
-        for b in layers[:layers.index("avoid_obstacle")]:  # Avoid-Obstacle takes the lower layers' wish
-            topics[f"/cpt/cmd/{b}"] = (1, 2)
-    if "plume_map" in layers:
-        from cpt_behaviors.nodes.plume_map_node import PRESENCE_TOPIC, SOURCE_TOPIC
+    """Relative topic -> (min publishers, min subscribers) to discover before the mission starts.
 
-        topics.update({PRESENCE_TOPIC: (1, 0), SOURCE_TOPIC: (1, 0)})  # for viewers (and the recorder)
-    return topics
+    Derived from the layers' declared inputs (the same declarations the nodes subscribe by), plus
+    the arbiter (odometry and every layer's command) and the simulator (guidance, the declaration,
+    completion and LCDPs for scoring)."""
+    subs: dict[str, int] = {T.ODOM: 1, T.GUIDANCE: 1, T.LCDP: 1, T.DECLARED_SOURCE: 1, T.MISSION_COMPLETE: 1,
+                            T.CLOCK: 0}  # arbiter, sim x4; lockstep nodes take time from stamps
+    pubs = {t: 1 for t in subs}
+    specs = L.layers_for(scenario)
+    names = tuple(la.name for la in specs)
+    # the reports' publishers are the layers that declare them (a strategy without LCDPs has none)
+    for out, topic in (("lcdp", T.LCDP), ("declaration", T.DECLARED_SOURCE), ("mission_complete", T.MISSION_COMPLETE)):
+        pubs[topic] = sum(out in la.outputs for la in specs)
+    for k, la in enumerate(specs):
+        subs[T.cmd(la.name)] = subs.get(T.cmd(la.name), 0) + 1  # the arbiter
+        pubs[T.cmd(la.name)] = 1
+        for topic in _input_topics(la, names[:k]):
+            subs[topic] = subs.get(topic, 0) + 1
+            pubs.setdefault(topic, 1)
+    if "plume_map" in names:
+        for topic in (T.PLUME_MAP, T.SOURCE_LIKELIHOOD):  # for viewers (and the recorder)
+            pubs[topic], subs[topic] = 1, 0
+    return {t: (pubs[t], subs[t]) for t in subs}
 
 
-def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, sim: bool) -> dict[str, dict]:
-    """ROS parameters of every node, keyed by NodeSpec.key — the same values as the in-process runner."""
+#: how the nodes read the simulator: cpt's own message types in its own units (the scenario's
+#: sensors.*.msg_type / offset / gain describe a vehicle's sensors, for --no-sim)
+_NATIVE_IO = {f: getattr(IoParams(), f) for f in ("fluorometer_type", "fluorometer_offset", "fluorometer_gain",
+                                                   "current_type", "nav_type")}
+
+
+def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, sim: bool,
+                    sim_time: bool | None = None) -> dict[str, dict]:
+    """ROS parameters of every node, keyed by NodeSpec.key — the same values as the in-process runner.
+
+    ``sim_time``: the nodes run on /clock (default: a free-running simulation; --no-sim
+    --use-sim-time: the vehicle's simulator's clock).
+    """
     m = scenario["mission"]
-    period = float(m["control_period"])
     # lockstep nodes take time from the sensor stamps, so they need no /clock subscription (one
     # callback fewer per tick in every node); free-running nodes run timers on sim time
-    io = {"lockstep": lockstep, "control_period": period, "reliable_sensors": lockstep,
-          "use_sim_time": sim and not lockstep}
-    bp = P.behavior_params(scenario)
-    layers = list(P.behaviors_for(scenario))  # the runner's ArbiterParams.from_order(layers)
-    out = {
-        "find_plume": {**P.flatten(bp["find_plume"]), **io},
-        "maintain_plume": {**P.flatten(bp["maintain_plume"]), **io},
-        "reacquire_plume": {**P.flatten(bp["reacquire_plume"]), **io},
-        "declare_source": {**P.flatten(bp["declare_source"]), "declare": P.flatten(P.declare_params(scenario)), **io},
-        "arbiter": {"inputs": layers, "timeouts": [0.5] * len(layers), **io},
-    }
-    for spec in layer_specs(scenario):
-        out[spec.key] = {**P.flatten(bp[spec.key]), **io}
-    if "avoid_obstacle" in out:
-        out["avoid_obstacle"]["lower_layers"] = layers[:layers.index("avoid_obstacle")]
+    use_sim_time = (sim and not lockstep) if sim_time is None else bool(sim_time)
+    io_core = P.io_params(scenario)
     if sim:
-        n_odom = len(BEHAVIOR_NODES) + len(layer_specs(scenario))
-        out["sim"] = {"world": P.flatten(P.world_params(scenario)), "seed": int(seed), "control_period": period,
+        io_core = dataclasses.replace(io_core, **_NATIVE_IO)
+    io = {**P.flatten(io_core), "lockstep": lockstep, "reliable_sensors": lockstep, "use_sim_time": use_sim_time}
+    specs = L.layers_for(scenario)
+    names = [la.name for la in specs]
+    out = {"arbiter": {"inputs": names, "timeouts": [float(m["command_timeout"])] * len(names), **io}}
+    for k, la in enumerate(specs):
+        out[la.name] = {**P.flatten(la.params(scenario)), **io}
+        if any(i.name == "wanted" for i in la.inputs):
+            out[la.name]["lower_layers"] = names[:k] or [""]
+    if sim:
+        sp = P.sim_params(scenario, seed)
+        out["sim"] = {**P.flatten(sp, skip=("obstacles",)),
                       "lockstep": lockstep, "realtime_factor": float(realtime), "autostart": False,
-                      "success_radius": float(m["success_radius"]), "t_max": float(scenario["t_max"]),
-                      "wait_subscribers": n_odom,
-                      "camera": P.flatten(P.camera_params(scenario))}
+                      "wait_subscribers": len(specs) + 1}  # every layer node and the arbiter read odometry
         if scenario["obstacles"]:
             # ROS parameters cannot hold a list of mappings: the obstacle list travels as YAML text
             out["sim"]["obstacles_yaml"] = yaml.safe_dump(scenario["obstacles"], sort_keys=False)
-            out["sim"]["sonar"] = P.flatten(P.sonar_params(scenario))
     if m["visit_declared"]:
-        out["verification"] = {"reliable": lockstep, "use_sim_time": sim and not lockstep}
+        out["verification"] = {"reliable": lockstep, "use_sim_time": use_sim_time}
+    out["viz"] = viz_parameters(scenario, seed, io, sim)
     return out
 
 
@@ -142,51 +179,109 @@ class Graph:
     remaps: list[str] = field(default_factory=list)
     discovery_timeout: float = 30.0
     record: str | None = None
+    namespace: str = ""
+    sim_time: bool | None = None
+    viz: bool = True
+    foxglove: tuple[str, int] | None = None  # (host, port) of a Foxglove WebSocket server in the graph
+    composed: bool = False  # the mission's nodes in `processes` composed processes instead of one each
+    processes: int = 1
+    executor: str | None = None  # every process's executor (cpt_ros.node.EXECUTORS); None: the nodes' default
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     logs: dict[str, Path] = field(default_factory=dict)
 
     @property
     def specs(self) -> tuple[NodeSpec, ...]:
         verify = bool(self.scenario["mission"]["visit_declared"])
-        return (((SIM,) if self.sim else ()) + BEHAVIOR_NODES + layer_specs(self.scenario)
-                + ((VERIFIER,) if verify else ()) + ((RECORDER,) if self.record else ()))
+        return (((SIM,) if self.sim else ()) + layer_specs(self.scenario) + (ARBITER,)
+                + ((VERIFIER,) if verify else ()) + ((VIZ,) if self.viz else ())
+                + ((FOXGLOVE,) if self.foxglove else ()) + ((RECORDER,) if self.record else ()))
 
     def expected_topics(self) -> dict[str, tuple[int, int]]:
         """Discovery targets; a recorder adds one subscriber to every mission topic."""
         extra = 1 if self.record else 0
         topics = sim_topics(self.scenario)
+        if self.viz:  # so a recording has the static frames and the first transforms
+            topics.update(viz_topics(self.sim))
         if self.scenario["mission"]["visit_declared"]:
-            topics.update({"/camera/image_raw": (1, 1), "/cpt/verification": (1, 1)})
-        return {t: (npub, nsub + extra) for t, (npub, nsub) in topics.items()}
+            topics.update({T.CAMERA_IMAGE: (1, 1), T.VERIFICATION: (1, 1)})
+        if self.viz and self.record and T.ODOM in topics:
+            # the viz node follows navigation once the recorder reads its /tf: the first tick's transform too
+            npub, nsub = topics[T.ODOM]
+            topics[T.ODOM] = (npub, nsub + 1)
+        return {T.absolute(t, self.namespace): (npub, nsub + extra) for t, (npub, nsub) in topics.items()}
+
+    @property
+    def fq_namespace(self) -> str:
+        return "/" + self.namespace.strip("/") if self.namespace.strip("/") else "/"
 
     def env(self) -> dict[str, str]:
         env = procs.ros_env(self.domain)
         env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
+        if self.executor is not None:
+            env[EXECUTOR_ENV] = self.executor
         return env
 
+    def units(self) -> list[tuple[str, tuple[NodeSpec, ...]]]:
+        """The processes to start: (key, the nodes it runs). One per node, or composed: the mission's
+        nodes in ``processes`` contiguous groups of the spec order (the simulator in the first), each
+        observer on its own."""
+        if not self.composed:
+            return [(s.key, (s,)) for s in self.specs]
+        inner = [s for s in self.specs if s.key not in OBSERVERS]
+        n = max(1, min(int(self.processes), len(inner)))
+        bounds = [round(i * len(inner) / n) for i in range(n + 1)]
+        groups = [tuple(inner[bounds[i]:bounds[i + 1]]) for i in range(n)]
+        keys = ["composed"] if n == 1 else [f"composed{i}" for i in range(n)]
+        return list(zip(keys, groups, strict=True)) + [(s.key, (s,)) for s in self.specs if s.key in OBSERVERS]
+
+    @property
+    def sim_unit(self) -> str | None:
+        """The key of the process that runs the simulator."""
+        return next((k for k, specs in self.units() if SIM in specs), None)
+
     def start(self) -> None:
-        params = node_parameters(self.scenario, self.seed, self.lockstep, self.realtime, self.sim)
+        params = node_parameters(self.scenario, self.seed, self.lockstep, self.realtime, self.sim, self.sim_time)
         (self.run_dir / "params").mkdir(parents=True, exist_ok=True)
         (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
         remap_args = [a for r in self.remaps for a in ("-r", r)]
+        if self.namespace:
+            # rclpy's time source listens on /clock: point it at the namespaced simulator's clock (a
+            # vehicle's simulator publishes its own /clock: --remap /clock:=... if it is elsewhere)
+            clock = ["-r", f"/clock:={T.absolute(T.CLOCK, self.namespace)}"] if self.sim else []
+            remap_args = ["-r", f"__ns:={self.fq_namespace}", *clock, *remap_args]
         if self.record:
+            params["viz"]["max_rate"] = 0.0  # a recording has map -> base_link at every tick, not a live view's rate
             params["recorder"] = {"bag": str(Path(self.record).resolve()), "use_sim_time": self.sim,
                                   "exclude": ["/rosout", "/parameter_events"],
                                   "scenario_yaml": yaml.safe_dump(self.scenario, sort_keys=False)}
+        if self.foxglove:
+            host, port = self.foxglove
+            params["foxglove"] = {"host": host, "port": int(port), "use_sim_time": self.sim or bool(self.sim_time)}
+        pfiles = {}
         for spec in self.specs:
             pfile = self.run_dir / "params" / f"{spec.key}.yaml"
-            pfile.write_text(yaml.safe_dump({spec.name: {"ros__parameters": params[spec.key]}}, sort_keys=False))
-            log = self.run_dir / "logs" / f"{spec.key}.log"
-            self.logs[spec.key] = log
-            args = [procs.executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
-                    "--params-file", str(pfile), *remap_args]
+            # "/**/<name>": one file per node, matched whatever namespace the node runs in, and only by
+            # that node, so a composed process can take every node's file as a global argument
+            pfile.write_text(yaml.safe_dump({f"/**/{spec.name}": {"ros__parameters": params[spec.key]}},
+                                            sort_keys=False))
+            pfiles[spec.key] = str(pfile)
+        for key, specs in self.units():
+            log = self.run_dir / "logs" / f"{key}.log"
+            self.logs[key] = log
+            files = [a for s in specs for a in ("--params-file", pfiles[s.key])]
+            if len(specs) == 1 and not key.startswith("composed"):
+                (spec,) = specs
+                args = [procs.executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}", *files,
+                        *remap_args]
+            else:
+                from cpt_bringup.composed import EXECUTABLE
+
+                args = [procs.executable(EXECUTABLE), *[f"{s.name}={s.executable}" for s in specs], "--ros-args",
+                        *files, *remap_args]
             fh = open(log, "w")  # noqa: SIM115 - owned by the child for its lifetime
-            # the recorder only observes: at a lower CPU priority it records in the graph's idle gaps
-            # (its reliable history absorbs the lag) instead of taking turns with the lockstep nodes
-            nice = (lambda: os.nice(10)) if spec is RECORDER else None
-            self.procs[spec.key] = subprocess.Popen(args, env=self.env(), stdout=fh, stderr=subprocess.STDOUT,
-                                                    stdin=subprocess.DEVNULL, start_new_session=True,
-                                                    preexec_fn=nice)
+            self.procs[key] = procs.popen_node(args, nice=10 if key in OBSERVERS else 0, env=self.env(), stdout=fh,
+                                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                               start_new_session=True)
         (self.run_dir / "pids.json").write_text(json.dumps({k: p.pid for k, p in self.procs.items()}) + "\n")
 
     def dead(self) -> list[str]:
@@ -217,63 +312,129 @@ class Graph:
     def stop(self) -> dict[str, int | None]:
         (self.run_dir / "cpu_seconds.json").write_text(json.dumps(self.cpu_seconds(), indent=2) + "\n")
         keys = list(self.procs)
-        return dict(zip(keys, procs.stop_all([self.procs[k] for k in keys]), strict=True))
+        codes = dict(zip(keys, procs.stop_all([self.procs[k] for k in keys]), strict=True))
+        (self.run_dir / "exit_codes.json").write_text(json.dumps(codes, indent=2) + "\n")
+        return codes
+
+    def faults(self, codes: dict[str, int | None], skip: tuple[str, ...] = ()) -> list[str]:
+        """Processes that did not stop cleanly: a traceback in the log, or an exit code other than 0
+        (killed after the deadlines: negative). ``skip``: those already reported as dead."""
+        out = []
+        for key, code in codes.items():
+            if key in skip:
+                continue
+            try:
+                text = self.logs[key].read_text(errors="replace")
+            except (KeyError, OSError):
+                text = ""
+            if TRACEBACK in text:
+                line = next((ln for ln in reversed(text.splitlines()) if ln.strip() and not ln.startswith(" ")), "")
+                out.append(f"{key} (exit {code}): traceback in {self.logs[key]}: {line[:200]}")
+            elif code != 0:
+                out.append(f"{key} (exit {code}): did not stop cleanly; log {self.logs.get(key)}")
+        return out
 
 
 class Observer:
-    """The launcher's own node: graph discovery checks, the start signal, the mission result."""
+    """The launcher's own node: graph discovery checks, the start signal, the mission result.
 
-    def __init__(self, domain: int, watch_mission: bool = False):
+    ``watch_mission`` (a vehicle): it also follows the declaration, the completion, the LCDPs, the
+    arbiter's mission state, aborts and the first navigation stamp (mission time 0), reading
+    navigation through the nodes' adapter (``io``) with the nodes' sensor QoS, so a best-effort
+    publisher matches it. ``remaps`` are the graph's, given as ``--ros-args -r`` (rcl would take
+    bare ``a:=b`` words of the launcher's own command line for the deprecated remap form).
+    """
+
+    def __init__(self, domain: int, watch_mission: bool = False, namespace: str = "", remaps: list[str] | None = None,
+                 io: IoParams | None = None):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import Empty, String
 
-        from cpt_behaviors.nodes.common import LATCHED
+        from cpt_ros import discovery
+        from cpt_ros.qos import LATCHED
 
         self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("cpt_launcher", context=self.ctx)
+        args = ["cpt_launcher", "--ros-args", *[a for r in (remaps or []) for a in ("-r", r)]]
+        # no rclpy signal handlers: Ctrl-C must leave the context valid for the hand-back (an abort)
+        discovery.init(args=args, context=self.ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        self.namespace = "/" + namespace.strip("/") if namespace.strip("/") else "/"
+        # the launcher's topics are relative, in the graph's namespace, as its nodes' are
+        self.node = rclpy.create_node("cpt_launcher", namespace=self.namespace, context=self.ctx)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.result: dict | None = None
-        self.declared = None
-        self.start_pub = self.node.create_publisher(Empty, "/sim/start", LATCHED)
-        self.node.create_subscription(String, "/sim/mission_result", self._on_result, LATCHED)
-        self._Empty = Empty
+        self.start_pub = self.node.create_publisher(Empty, T.SIM_START, LATCHED)
+        self.node.create_subscription(String, T.MISSION_RESULT, self._on_result, LATCHED)
+        self._Empty, self._String = Empty, String
         self.declared_msg = None
         self.complete_ns: int | None = None
         self.first_ns: int | None = None
         self.lcdps: list[int] = []
+        self.state: str | None = None
+        self.abort_reason: str | None = None
+        self.abort_pub = None
         if watch_mission:
             from geometry_msgs.msg import PointStamped
-            from nav_msgs.msg import Odometry
             from std_msgs.msg import Header
 
-            from cpt_behaviors.nodes.common import RELIABLE, msg_ns
             from cpt_interfaces.msg import Lcdp
+            from cpt_ros.codec import msg_ns
+            from cpt_ros.qos import EVENTS
+            from cpt_ros.sensors import adapter, sensor_qos
 
-            self.node.create_subscription(PointStamped, "/cpt/declared_source",
+            io = io or IoParams()
+            self.nav = adapter("odom", io)
+            self.node.create_subscription(PointStamped, T.DECLARED_SOURCE,
                                           lambda m: setattr(self, "declared_msg", m), LATCHED)
-            self.node.create_subscription(Header, "/cpt/mission_complete", self._on_complete, LATCHED)
-            self.node.create_subscription(Lcdp, "/cpt/lcdp", lambda m: self.lcdps.append(msg_ns(m)), RELIABLE)
-            self.node.create_subscription(Odometry, "/nav/odom", self._on_odom, RELIABLE)
+            self.node.create_subscription(Header, T.MISSION_COMPLETE, self._on_complete, LATCHED)
+            self.node.create_subscription(Lcdp, T.LCDP, lambda m: self.lcdps.append(msg_ns(m)), EVENTS)
+            self.node.create_subscription(self.nav.msg, T.ODOM, self._on_odom, sensor_qos(io))
+            self.node.create_subscription(String, T.MISSION_STATE, lambda m: setattr(self, "state", m.data), LATCHED)
+            self.node.create_subscription(String, T.ABORT, self._on_abort, LATCHED)
+            self.abort_pub = self.node.create_publisher(String, T.ABORT, LATCHED)
 
     def _on_complete(self, msg) -> None:
-        from cpt_behaviors.core.wire import stamp_to_ns
+        from cpt_ros.codec import time_ns
 
-        self.complete_ns = stamp_to_ns(msg.stamp.sec, msg.stamp.nanosec)
+        self.complete_ns = time_ns(msg.stamp)
+
+    def _on_abort(self, msg) -> None:
+        if self.abort_reason is None:
+            self.abort_reason = msg.data
 
     def _on_odom(self, msg) -> None:
-        from cpt_behaviors.nodes.common import msg_ns
-
         if self.first_ns is None:
-            self.first_ns = msg_ns(msg)
+            try:
+                sample = self.nav.decode(msg)
+            except (AttributeError, TypeError, ValueError):
+                sample = None
+            if sample is not None and sample[0]:
+                self.first_ns = sample[0]
 
-    def vehicle_result(self, seed: int) -> dict:
-        """Mission JSON without the simulator's truth: outcome/error/T_D are null."""
-        from cpt_behaviors.core.wire import from_ns
-        from cpt_behaviors.nodes.common import msg_ns
+    def abort(self, reason: str) -> None:
+        """Abort the mission (Ctrl-C, --timeout): the arbiter holds and says so on cpt/mission_state."""
+        if self.abort_pub is not None and self.abort_reason is None:
+            self.abort_reason = reason
+            self.abort_pub.publish(self._String(data=reason))
+
+    def wait_state(self, states: set[str], seconds: float) -> bool:
+        """Spin until the arbiter's mission state is one of ``states`` (the hand-back is out), or time out."""
+        end = time.monotonic() + seconds
+        while self.state not in states and time.monotonic() < end:
+            self.spin(0.05)
+        return self.state in states
+
+    def vehicle_result(self) -> dict:
+        """Mission JSON without the simulator's truth: outcome, error and T_D are null, no seed.
+
+        Times are relative to the first navigation stamp; ``mission_state`` is the arbiter's last
+        (complete / aborted = its final hold is out), ``aborted`` the abort reason or null.
+        """
+        from cpt_ros.codec import msg_ns
+        from cpt_ros.wire import from_ns
 
         d = self.declared_msg
         t0 = self.first_ns
@@ -283,7 +444,8 @@ class Observer:
 
         return {"outcome": None, "declared": [d.point.x, d.point.y] if d else None, "error_m": None,
                 "t_declare_s": rel(msg_ns(d)) if d else None, "t_d_s": None, "t_mission_s": rel(self.complete_ns),
-                "lcdp_count": len(self.lcdps), "seed": int(seed)}
+                "lcdp_count": len(self.lcdps), "mission_complete": self.complete_ns is not None,
+                "mission_state": self.state, "aborted": self.abort_reason}
 
     def _on_result(self, msg) -> None:
         try:
@@ -297,8 +459,8 @@ class Observer:
             self.executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
 
     def missing(self, node_names: list[str], topics: dict[str, tuple[int, int]]) -> list[str]:
-        have = set(self.node.get_node_names())
-        out = [f"node {n}" for n in node_names if n not in have]
+        have = {(n, ns) for n, ns in self.node.get_node_names_and_namespaces()}
+        out = [f"node {self.namespace.rstrip('/')}/{n}" for n in node_names if (n, self.namespace) not in have]
         for topic, (npub, nsub) in topics.items():
             p, s = self.node.count_publishers(topic), self.node.count_subscribers(topic)
             if p < npub:
@@ -317,23 +479,38 @@ class Observer:
 
 def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bool = True, realtime: float = 1.0,
               run_dir: Path | None = None, remaps: list[str] | None = None, discovery_timeout: float = 30.0,
-              mission_timeout: float | None = None, log=print, record: str | None = None) -> tuple[dict, Path]:
+              mission_timeout: float | None = None, log=print, record: str | None = None,
+              namespace: str = "", viz: bool = True,
+              foxglove: tuple[str, int] | None = None, composed: bool = False,
+              processes: int = 1, executor: str | None = "events") -> tuple[dict, Path]:
     """Launch the simulated graph, run one mission, tear down; return (mission JSON, run folder).
 
-    Raises CptError (exit 1) if a node died, discovery timed out or the mission did not finish.
+    ``viz``: start cpt_viz_node (TF, markers, the plume); ``foxglove``: (host, port) of a Foxglove
+    WebSocket server (cpt_foxglove_bridge_node) serving the graph's topics. Both only observe.
+    ``composed``: the mission's nodes in ``processes`` composed processes (``cpt_bringup.composed``);
+    ``executor``: every process's rclpy executor (``cpt_ros.node_options.EXECUTORS``).
+
+    Raises CptError (exit 1) if a node died, discovery timed out or the mission did not finish. A
+    process that died mid-mission is in ``dead_nodes``, one that did not stop cleanly at the end (a
+    traceback, an exit code other than 0) in ``failed_nodes``.
     """
     run_dir = run_dir or Path("runs") / f"launch-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     run_dir.mkdir(parents=True, exist_ok=True)
     domain = pick_domain() if domain is None else domain
     if record:
         _check_bag_path(record)
-    _check_layers(scenario)
+    if foxglove:
+        from cpt_bringup.foxglove import check_port
+
+        check_port(*foxglove)
     g = Graph(scenario, seed, run_dir, domain, lockstep, realtime, True, list(remaps or []), discovery_timeout,
-              record)
+              record, namespace, viz=viz, foxglove=foxglove, composed=composed, processes=processes,
+              executor=executor)
     obs = None
+    dead: list[str] = []
     try:
         g.start()
-        obs = Observer(domain)
+        obs = Observer(domain, namespace=namespace)
         t0 = time.monotonic()
         names = [s.name for s in g.specs]
         while True:
@@ -346,8 +523,13 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
                 raise CptError(f"graph incomplete after {discovery_timeout:.0f} s on domain {domain}: missing "
                                + ", ".join(missing[:8]) + (" ..." if len(missing) > 8 else ""), 1)
             obs.spin(0.1)
-        log(f"graph of {len(names)} nodes up on ROS_DOMAIN_ID={domain} in {time.monotonic() - t0:.1f} s; "
+        n_comp = sum(k.startswith("composed") for k in g.procs)
+        log(f"graph of {len(names)} nodes{f' ({n_comp} composed process' + 'es' * (n_comp > 1) + ')' if composed else ''}"
+            f" up on ROS_DOMAIN_ID={domain}"
+            f"{' in namespace ' + g.fq_namespace if namespace else ''} in {time.monotonic() - t0:.1f} s; "
             f"mission starts ({'lockstep' if lockstep else f'free-running x{realtime:g}'})")
+        if foxglove:
+            log(f"Foxglove WebSocket: ws://{foxglove[0]}:{foxglove[1]} (layout: docs/foxglove/cpt.json)")
         t_start = time.monotonic()
         obs.start_mission()
         limit = mission_timeout if mission_timeout is not None else float("inf")
@@ -355,7 +537,7 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
         while obs.result is None:
             obs.spin(0.1)
             for k in g.dead():
-                if k == "sim":
+                if k == g.sim_unit:
                     obs.spin(0.5)  # it may have published its result just before exiting
                     if obs.result is None:
                         raise CptError("the simulator died: " + g.describe_death(k), 1)
@@ -366,7 +548,8 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
             if time.monotonic() - t_start > limit:
                 raise CptError(f"mission did not finish within {limit:.0f} s of wall time", 1)
         result = dict(obs.result)
-        result.setdefault("method", scenario["declare"]["method"])  # as `cpt mission --json`
+        result.setdefault("method", L.declare_method(scenario))  # as `cpt mission --json`
+        result.setdefault("strategy", scenario.get("strategy", "paper"))
         result["wall_s"] = time.monotonic() - t_start
         if record:
             obs.spin(0.3)  # the recorder's last messages (result, final diagnostics)
@@ -374,21 +557,14 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
         dead = g.dead()
         if dead:
             result["dead_nodes"] = [g.describe_death(k) for k in dead]
-        (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
-        return result, run_dir
     finally:
         if obs is not None:
             obs.close()
         codes = g.stop()
-        (run_dir / "exit_codes.json").write_text(json.dumps(codes, indent=2) + "\n")
-
-
-def _check_layers(scenario: dict) -> None:
-    """Every layer of the scenario must have a node (a layer added to P.behaviors_for needs one here)."""
-    extra = [b for b in P.behaviors_for(scenario) if b not in BEHAVIORS and b not in LAYER_NODES]
-    if extra:
-        raise CptError(f"the graph has no node for {', '.join(extra)} yet; run this scenario with "
-                       "`cpt mission` / `cpt montecarlo`")
+    if failed := g.faults(codes, skip=tuple(dead)):
+        result["failed_nodes"] = failed
+    (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result, run_dir
 
 
 def _check_bag_path(path: str) -> None:
@@ -400,61 +576,97 @@ def _check_bag_path(path: str) -> None:
 
 
 def run_no_sim(scenario: dict, args) -> int:
-    """Behaviors, arbiter and Declare-Source on wall-clock time against a real vehicle's topics.
+    """Behaviors, arbiter, Declare-Source and the geofence against a real vehicle's topics.
 
-    Runs until the mission is complete (declared and home), ``--timeout`` wall seconds, or Ctrl-C.
-    The JSON has the fixed keys; what needs the simulator's truth (outcome, error, T_D) is null.
+    On wall-clock time, or with ``--use-sim-time`` on the vehicle simulator's /clock. Runs until the
+    mission is complete (declared and home) or aborted (the geofence), ``--timeout`` wall seconds or
+    Ctrl-C (both abort: the launcher publishes cpt/abort). Then the hand-back: the arbiter commands a
+    hold and reports complete/aborted on cpt/mission_state; the launcher waits for that before it
+    tears the graph down (``--keep-alive``: after a completion the graph stays up, holding, until
+    Ctrl-C). The JSON has the fixed keys; what needs the simulator's truth is null, there is no seed.
     """
     import sys
 
+    scenario = L.for_vehicle(scenario)
     domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
     run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / f"vehicle-{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=True)
-    _check_layers(scenario)
-    g = Graph(scenario, args.seed, run_dir, domain, lockstep=False, sim=False, remaps=list(args.remap))
+    ns = getattr(args, "namespace", "") or ""
+    sim_time = bool(getattr(args, "use_sim_time", False))
+    g = Graph(scenario, args.seed, run_dir, domain, lockstep=False, sim=False, remaps=list(args.remap), namespace=ns,
+              sim_time=sim_time, viz=getattr(args, "viz", True), foxglove=getattr(args, "foxglove_server", None),
+              composed=bool(getattr(args, "composed", False)), processes=int(getattr(args, "processes", None) or 1),
+              executor=getattr(args, "executor", None) or "single")
     say = (lambda m: print(m, file=sys.stderr)) if args.json else print
     obs = None
     died: list[str] = []
+    code = 0
     try:
         g.start()
-        obs = Observer(domain, watch_mission=True)
+        obs = Observer(domain, watch_mission=True, namespace=ns, remaps=list(args.remap), io=P.io_params(scenario))
         t0 = time.monotonic()
         names = [s.name for s in g.specs]
-        while missing := obs.missing(names, {}):
-            if time.monotonic() - t0 > args.discovery_timeout:
-                raise CptError(f"nodes not up after {args.discovery_timeout:.0f} s: {', '.join(missing)}", 1)
-            if dead := g.dead():
-                raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
-            obs.spin(0.1)
-        say(f"{len(names)} nodes up on ROS_DOMAIN_ID={domain} (wall clock); waiting for sensors on "
-            + ", ".join(_remapped(t, args.remap) for t in ("/nav/odom", "/sensors/current", "/sensors/fluorometer")))
-        t_start = time.monotonic()
-        try:
-            while obs.complete_ns is None:
+        try:  # from here on the nodes may command the vehicle: a Ctrl-C is an abort with a hand-back
+            # the launcher's own reports too: an LCDP published before it matched would be missing from the JSON
+            watched = [T.DECLARED_SOURCE, T.MISSION_COMPLETE] + (
+                [T.LCDP] if any("lcdp" in la.outputs for la in L.layers_for(scenario)) else [])
+            while missing := obs.missing(names, {T.absolute(t, ns): (1, 0) for t in watched}):
+                if time.monotonic() - t0 > args.discovery_timeout:
+                    raise CptError(f"nodes not up after {args.discovery_timeout:.0f} s: {', '.join(missing)}", 1)
+                if dead := g.dead():
+                    raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
+                obs.spin(0.1)
+            say(f"{len(names)} nodes up on ROS_DOMAIN_ID={domain} "
+                f"({'sim time: /clock' if sim_time else 'wall clock'}); waiting for sensors on "
+                + ", ".join(_remapped(T.absolute(t, ns), args.remap) for t in T.SENSOR_TOPICS))
+            t_start = time.monotonic()
+            while obs.complete_ns is None and obs.abort_reason is None:
                 obs.spin(0.1)
                 for k in g.dead():
                     if k not in died:
                         died.append(k)
                         say(f"node died: {g.describe_death(k)}")
                 if args.timeout is not None and time.monotonic() - t_start > args.timeout:
-                    say(f"stopping after --timeout {args.timeout:.0f} s")
-                    break
+                    say(f"stopping after --timeout {args.timeout:.0f} s: aborting the mission")
+                    obs.abort(f"--timeout {args.timeout:g} s of wall time reached")
         except KeyboardInterrupt:
-            say("interrupted")
-        obs.spin(0.2)
-        out = obs.vehicle_result(args.seed)
+            say("interrupted: aborting the mission")
+            obs.abort("interrupted (Ctrl-C)")
+        try:
+            final = obs.wait_state({"complete", "aborted"}, 5.0)
+        except KeyboardInterrupt:
+            final = False
+        if not final:
+            say(f"no final hold confirmed by the arbiter (mission state {obs.state}); the nodes hold as they stop")
+        if obs.abort_reason is not None:
+            say(f"mission aborted: {obs.abort_reason}")
+        out = obs.vehicle_result()
         (run_dir / "result.json").write_text(json.dumps(out, indent=2) + "\n")
         if args.json:
-            print(json.dumps(out))
+            print(json.dumps(out), flush=True)
         else:
-            print(f"declared: {out['declared']}, LCDPs {out['lcdp_count']}, mission complete: "
-                  f"{out['t_mission_s'] is not None}")
+            d = out["declared"]
+            where = f"({d[0]:.2f}, {d[1]:.2f}) m" if d else None
+            print(f"declared: {where}, LCDPs {out['lcdp_count']}, "
+                  f"mission complete: {out['mission_complete']}, mission state: {out['mission_state']}"
+                  + (f", aborted: {out['aborted']}" if out["aborted"] else ""), flush=True)
+        if getattr(args, "keep_alive", False) and out["mission_complete"] and obs.abort_reason is None:
+            say("--keep-alive: the graph stays up, holding the vehicle; Ctrl-C to stop it")
+            try:
+                while True:
+                    obs.spin(0.5)
+            except KeyboardInterrupt:
+                pass
         print(f"logs: {run_dir}/logs", file=sys.stderr)
-        return 1 if died else 0
+        code = 1 if died else 0
     finally:
         if obs is not None:
             obs.close()
-        g.stop()
+        codes = g.stop()
+    for fault in g.faults(codes, skip=tuple(died)):
+        say(f"node did not stop cleanly: {fault}")
+        code = 1
+    return code
 
 
 def _remapped(topic: str, remaps: list[str]) -> str:

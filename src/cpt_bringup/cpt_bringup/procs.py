@@ -21,6 +21,48 @@ def executable(name: str) -> str:
     return found
 
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _libc():
+    import ctypes
+    import ctypes.util
+
+    try:
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    except OSError:
+        return None
+
+
+def popen_node(args: list[str], nice: int = 0, **kw) -> subprocess.Popen:
+    """Start a node process with SIGINT/SIGTERM blocked until its ``run_nodes`` handles them, that
+    gets SIGTERM if the launcher dies, at ``nice`` (a lower CPU priority for observers).
+
+    A blocked signal stays pending across exec, so a node stopped while its interpreter is still
+    importing (a Ctrl-C right after ``cpt launch``) exits cleanly from ``run_nodes`` instead of
+    with a KeyboardInterrupt traceback from the middle of an import. The parent-death signal: a
+    launcher killed outright (SIGKILL, OOM) leaves no node behind commanding the vehicle; the SIGTERM
+    takes each node's clean shutdown (the arbiter's final hold).
+    """
+    libc = _libc() if sys.platform.startswith("linux") else None
+    parent = os.getpid()
+
+    def setup() -> None:  # in the child, between fork and exec: no imports, no allocation to speak of
+        if libc is not None:
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+            if os.getppid() != parent:  # the launcher died before the prctl took
+                os.kill(os.getpid(), signal.SIGKILL)
+        if nice:
+            os.nice(nice)
+
+    stop_signals = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, stop_signals)
+    try:
+        return subprocess.Popen(args, preexec_fn=setup, **kw)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def stop(proc: subprocess.Popen, deadlines: tuple[float, float] = (3.0, 2.0)) -> int:
     """Stop a child: SIGINT, then SIGTERM, then SIGKILL, waiting the given seconds in between."""
     if proc.poll() is not None:
@@ -62,9 +104,8 @@ def stop_all(children: list[subprocess.Popen], deadlines: tuple[float, float] = 
 
 def ros_env(domain: int | None = None) -> dict[str, str]:
     """Environment for a child node: host-local discovery unless the user chose otherwise."""
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if domain is not None:
-        env["ROS_DOMAIN_ID"] = str(domain)
+    from cpt_ros import discovery
+
+    env = discovery.env(domain)
     env["PYTHONUNBUFFERED"] = "1"
     return env

@@ -37,10 +37,10 @@ def test_file_is_merged_over_paper(tmp_path):
     [
         ("declare.eps_tt=3", "did you mean 'declare.eps_t'"),
         ("vehicle.speedmode=ground", "did you mean 'vehicle.speed_mode'"),
-        ("declare.method=foo", "not one of siz_t, joe2005, refined"),
-        ("flow.mean=[1]", "expected a list of 2 numbers"),
+        ("declare.method=foo", "declare.method: 'foo' is not one of siz_t, joe2005, refined"),
+        ("flow.mean=[1]", "flow.mean: [1.0] has 1 element; allowed a list of 2 finite numbers"),
         ("t_max=-1", "out of range"),
-        ("declare.n_dec=2.5", "expected an integer"),
+        ("declare.n_dec=2.5", "declare.n_dec: 2.5 is not an integer; allowed 1 .. 1000"),
         ("declare.eps_t=.nan", "finite"),
         ("source=[200, 0]", "outside the area"),
         ("declare=3", "expected a mapping"),
@@ -92,5 +92,36 @@ def test_paper_yaml_has_no_numbers_hidden_in_strings():
 def test_optional_numbers_accept_null_or_number():
     assert load_scenario("paper", ["declare.refined_eps=4"])["declare"]["refined_eps"] == 4.0
     assert load_scenario("paper", ["declare.refined_eps=null"])["declare"]["refined_eps"] is None
-    with pytest.raises(ScenarioError, match="null or a finite number"):
+    with pytest.raises(ScenarioError, match=r"^declare.refined_eps: 'abc' is not a number; allowed null or 0.01 .. 1000 m$"):
         load_scenario("paper", ["declare.refined_eps=abc"])
+
+
+def test_declare_methods_come_from_the_registry(monkeypatch):
+    """declare.method admits exactly the registry's names: a new declarator needs no scenario edit."""
+    from cpt_declare.core import methods
+
+    registry = dict(methods.METHODS)
+    monkeypatch.setattr(methods, "METHODS", registry)  # a copy: the real registry keeps its order
+    registry["mine"] = registry["siz_t"]
+    assert load_scenario("paper", ["declare.method=mine"])["declare"]["method"] == "mine"
+    del registry["joe2005"]
+    with pytest.raises(ScenarioError, match=r"^declare.method: 'joe2005' is not one of siz_t, refined, mine$"):
+        load_scenario("paper", ["declare.method=joe2005"])
+
+
+def test_exponent_numbers_in_files_are_numbers(tmp_path):
+    """YAML 1.1 reads 1e3 (no dot, no exponent sign) as a string; a scenario file means the number."""
+    f = tmp_path / "exp.yaml"
+    f.write_text("t_max: 1e3\nplume: {q: 8e8, r0_sq: 1E-3, gamma: .5e-3}\nmission: {success_radius: +1e1}\n")
+    s = load_scenario(str(f))
+    assert s["t_max"] == 1000.0 and s["plume"]["q"] == 8e8 and s["plume"]["r0_sq"] == 1e-3
+    assert s["plume"]["gamma"] == 5e-4 and s["mission"]["success_radius"] == 10.0
+    assert isinstance(load_scenario("paper", ["declare.n_dec=6"])["declare"]["n_dec"], int)
+    assert load_scenario("paper", ["t_max=2e3"])["t_max"] == 2000.0
+
+
+def test_values_are_coerced_to_their_field_kind():
+    s = load_scenario("paper", ["behaviors.reacquire_plume.n_segments=6.0", "flow.K=5", "area.x=[0, 120]"])
+    assert s["behaviors"]["reacquire_plume"]["n_segments"] == 6 and isinstance(s["behaviors"]["reacquire_plume"]["n_segments"], int)
+    assert s["flow"]["K"] == 5.0 and isinstance(s["flow"]["K"], float)
+    assert s["area"]["x"] == [0.0, 120.0] and all(isinstance(v, float) for v in s["area"]["x"])

@@ -117,8 +117,10 @@ def test_make_declarator_builds_each_method_and_names_valid_ones_on_error():
         d = make_declarator(m, DeclareParams())
         assert d.method == m and d.params.method == m
     assert make_declarator(params=DeclareParams(method="joe2005")).method == "joe2005"
-    with pytest.raises(ValueError, match="joe2005, refined, siz_t"):
+    with pytest.raises(ValueError, match=r"^method: 'siz' is not one of siz_t, joe2005, refined$"):
         make_declarator("siz", DeclareParams())
+    with pytest.raises(ValueError, match=r"^method: 'siz' is not one of siz_t, joe2005, refined$"):
+        DeclareParams(method="siz")  # the same check: the registry's names, looked up lazily
 
 
 def test_declarator_accepts_behavior_lcdp_type():

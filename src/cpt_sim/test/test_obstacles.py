@@ -123,7 +123,9 @@ def test_parse_obstacles_builds_rocks_and_kelp():
     ([{"kind": "rock", "vertices": [[0, 0], [1, 1]]}], r"at least 3"),
     ([{"kind": "rock", "vertices": [[0, 0], [1, 1], [2, 2]]}], r"zero area"),
     ([{"kind": "rock", "center": [0, 0], "radius": 1, "speed_factor": 0.3}], r"unknown key 'speed_factor' for a rock"),
-    ([{"kind": "kelp", "center": [0, 0], "radius": 1, "speed_factor": 1.5}], r"speed_factor: must be <= 1"),
+    ([{"kind": "kelp", "center": [0, 0], "radius": 1, "speed_factor": 1.5}],
+         r"^obstacles\[0\]\.speed_factor: 1\.5 is out of range; allowed 0 \(exclusive\) \.\. 1$"),
+        ([{"kind": "kelp", "center": [0, 0], "radius": 1, "trap_rate": -1}], r"^obstacles\[0\]\.trap_rate: -1\.0 is out"),
     ([{"kind": "kelp", "center": [0, "a"], "radius": 1}], r"center\[1\]: expected a finite number"),
     (["rock"], r"obstacles\[0\]: expected a mapping"),
 ])

@@ -113,7 +113,8 @@ def test_sensors_sample_and_hold_at_their_rates_with_stamps():
 
 
 def test_noise_free_fluorometer_reads_the_concentration_at_the_vehicle():
-    p = WorldParams(spin_up_s=60.0, start=(25.0, 0.0))  # down-flow of the source, on the axis
+    # down-flow of the source, on the axis; a 10 Hz fluorometer samples at every 0.1 s step read here
+    p = WorldParams(spin_up_s=60.0, start=(25.0, 0.0), sensors=SensorParams(fluorometer_rate=10.0))
     w = World(p, np.random.default_rng(3))
     w.spin_up()
     w.set_command(math.pi / 2, 0.2)

@@ -1,43 +1,24 @@
-"""Shared rendered frames for the cpt_vision tests (rendered once per session)."""
+"""Shared rendered frames for the cpt_vision tests (rendered once per session; ``cpt_vision.testing``)."""
 
-import math
-
-import numpy as np
 import pytest
 
-from cpt_sim.core.camera import CameraParams, SceneObject, render
-from cpt_vision.core.evaluate import meander_filaments
-
-CAM = CameraParams(altitude=2.0, tilt=0.2)
-POSE = (0.0, 0.0, 0.3)
-SOURCE = SceneObject(0.6 * math.cos(0.3), 0.6 * math.sin(0.3), 0.22, (255, 0, 170))
-
-
-def _plume(origin, heading, length):
-    return meander_filaments(origin, heading, length, 150, np.random.default_rng(5))
+from cpt_vision import testing
 
 
 @pytest.fixture(scope="session")
 def frame_with_source():
-    fil = _plume((SOURCE.x, SOURCE.y), 0.3 + 0.2, 8.0)
-    out = render(CAM, POSE, SOURCE, fil, 8.3e8, np.random.default_rng(1), turbidity=0.2)
-    assert out.image.shape == (CAM.height, CAM.width, 3) and out.image.dtype == np.uint8
-    assert out.source_mask.any(), "the fixture must show the source"
-    return out
+    frame = testing.frame_with_source()
+    assert frame.source_mask.any(), "the fixture must show the source"
+    return frame
 
 
 @pytest.fixture(scope="session")
 def frame_plume_only():
-    # the source 6 m behind the view, its plume crossing it; the source object itself is out of view
-    rng = np.random.default_rng(5)
-    d = rng.uniform(0.0, 14.0, 200)
-    lat = rng.normal(0.0, 0.02 + 0.02 * d)
-    x = (d - 6.0) * math.cos(0.3) - lat * math.sin(0.3)
-    y = (d - 6.0) * math.sin(0.3) + lat * math.cos(0.3)
-    fil = (x, y, 0.004 + 0.004 * d)
-    return render(CAM, POSE, None, fil, 8.3e8, np.random.default_rng(2), turbidity=0.2)
+    return testing.frame_plume_only()
 
 
 @pytest.fixture(scope="session")
 def frame_empty():
-    return render(CAM, POSE, None, None, 8.3e8, np.random.default_rng(3), turbidity=0.2)
+    frame = testing.frame_empty()
+    assert not frame.source_mask.any(), "the empty seabed must not show the source"
+    return frame

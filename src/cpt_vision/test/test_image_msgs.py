@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
+from cpt_ros.images import camera_msgs, header, mask_msg
 from cpt_sim.core.camera import CameraParams, camera_info
-from cpt_vision.core.image import ImageError
-from cpt_vision.nodes.image_msgs import camera_msgs, header, mask_msg, rgb_from_msg
+from cpt_vision.nodes.source_verification_node import rgb_from_msg
 
 
 def test_camera_msgs_round_trip_the_frame_and_share_the_header(frame_empty):
@@ -16,12 +16,12 @@ def test_camera_msgs_round_trip_the_frame_and_share_the_header(frame_empty):
 
 
 def test_camera_msgs_refuse_a_size_other_than_the_camera_info(frame_empty):
-    with pytest.raises(ImageError):
+    with pytest.raises(ValueError):
         camera_msgs(frame_empty.image[:10].copy(), camera_info(CameraParams()), 0)
 
 
 def test_mask_msg_is_mono8_with_row_step_width():
     m = mask_msg(np.full((4, 6), 255, np.uint8), header(0, "cam"))
     assert (m.encoding, m.width, m.height, m.step, len(m.data)) == ("mono8", 6, 4, 6, 24)
-    with pytest.raises(ImageError):
+    with pytest.raises(ValueError):
         mask_msg(np.zeros((4, 6, 3), np.uint8), header(0, "cam"))

@@ -4,17 +4,15 @@ Each behavior is a class built from a frozen params dataclass with ``step(Sensin
 ``reset()``; the arbiter core picks the winning command (subsumption, Li et al. Sec. II).
 """
 
-from .arbiter import DEFAULT_PRIORITY, STOP, Arbiter, ArbiterInput, ArbiterLock, ArbiterParams, ArbiterResult
+from .arbiter import STOP, Arbiter, ArbiterInput, ArbiterLock, ArbiterParams, ArbiterResult
 from .declare_source import DeclareSource, DeclareSourceParams
 from .find_plume import FindPlume, FindPlumeParams
 from .geometry import FlowFilter, wrap_angle
 from .maintain_plume import MaintainPlume, MaintainPlumeParams
 from .reacquire_plume import ReacquirePlume, ReacquirePlumeParams
-from .types import BEHAVIOR_NAMES, Command, DetectionParams, Lcdp, Sensing
+from .types import Command, DetectionParams, Lcdp, Sensing
 
 __all__ = [
-    "BEHAVIOR_NAMES",
-    "DEFAULT_PRIORITY",
     "STOP",
     "Arbiter",
     "ArbiterInput",

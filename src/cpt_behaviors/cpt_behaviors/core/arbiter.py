@@ -6,25 +6,23 @@ core serves the in-process mission runner (all inputs stamped with the tick, so 
 and the ROS arbiter node (free-running: a behavior silent for longer than its timeout is masked, as
 in ros-teleop/twist_mux).
 
-Default order, low → high (Li et al. Fig. 1; the middle layers are cpt's choice):
-find_plume < maintain_plume < reacquire_plume < plume_map < declare_source < avoid_obstacle.
-Maintain- and Reacquire-Plume are mutually exclusive by construction (t − T_last ≤ λ vs. > λ), so
-their relative order only matters for a mis-configured λ; Reacquire above Maintain follows the
-paper's Fig. 1. Construct-Plume-Map sits above them because a map-guided move is meant to replace a
-blind cast or search (Sec. VI); Declare-Source overrides all plume behaviors once a source is
-declared; Avoid-Obstacle is the safety layer and overrides everything.
+The order of the layers (low → high) is data: the layer registry (``cpt_bringup.core.layers``)
+gives it to the runner and, as the ``inputs`` parameter, to the arbiter node.
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from .types import BEHAVIOR_NAMES, Command
+from cpt_ros.fields import check, spec
+from cpt_ros.types import MAX_SPEED, command_fault
+
+from .types import Command
 
 __all__ = [
-    "DEFAULT_PRIORITY",
     "STOP",
     "Arbiter",
     "ArbiterInput",
@@ -33,8 +31,6 @@ __all__ = [
     "ArbiterResult",
 ]
 
-#: Default subsumption order, low → high.
-DEFAULT_PRIORITY: tuple[str, ...] = BEHAVIOR_NAMES
 #: Name of the safe-stop output.
 STOP = "stop"
 
@@ -48,8 +44,11 @@ class ArbiterInput:
     """
 
     name: str
-    priority: int
-    timeout: float = 0.5
+    priority: int = spec(kind="int", lo=-1_000_000, hi=1_000_000)
+    timeout: float = spec(0.5, lo=0.0, strict=True, allow_inf=True, unit="s")
+
+    def __post_init__(self):
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -62,34 +61,42 @@ class ArbiterLock:
     """
 
     name: str
-    priority: int
-    timeout: float = math.inf
-    engage_on_timeout: bool = False
+    priority: int = spec(kind="int", lo=-1_000_000, hi=1_000_000)
+    timeout: float = spec(math.inf, lo=0.0, strict=True, allow_inf=True, unit="s")
+    engage_on_timeout: bool = spec(False)
 
-
-def _default_inputs() -> tuple[ArbiterInput, ...]:
-    return tuple(ArbiterInput(n, i) for i, n in enumerate(DEFAULT_PRIORITY))
+    def __post_init__(self):
+        check(self)
 
 
 @dataclass(frozen=True)
 class ArbiterParams:
-    """Arbiter configuration: the inputs and locks (data, not code, as in twist_mux's YAML)."""
+    """Arbiter configuration: the inputs and locks (data, not code, as in twist_mux's YAML).
 
-    inputs: tuple[ArbiterInput, ...] = field(default_factory=_default_inputs)
+    ``max_speed``: m/s; an active command faster than this (or negative, or with a non-finite heading
+    or speed) is rejected (``cpt_ros.types.command_fault``): the behaviors' declared speed bound.
+    """
+
+    inputs: tuple[ArbiterInput, ...] = ()
     locks: tuple[ArbiterLock, ...] = ()
+    max_speed: float = spec(MAX_SPEED, lo=0.0, strict=True, hi=MAX_SPEED, unit="m/s")
+
+    def __post_init__(self):
+        check(self)
 
     @classmethod
     def from_order(
         cls,
-        order: Iterable[str] = DEFAULT_PRIORITY,
+        order: Iterable[str],
         timeout: float = 0.5,
         timeouts: Mapping[str, float] | None = None,
         locks: tuple[ArbiterLock, ...] = (),
+        max_speed: float = MAX_SPEED,
     ) -> ArbiterParams:
         """Inputs from a low → high list of names, one default timeout and per-name overrides (s)."""
         timeouts = dict(timeouts or {})
         inputs = tuple(ArbiterInput(n, i, timeouts.get(n, timeout)) for i, n in enumerate(order))
-        return cls(inputs=inputs, locks=locks)
+        return cls(inputs=inputs, locks=locks, max_speed=max_speed)
 
 
 @dataclass(frozen=True)
@@ -122,12 +129,21 @@ class Arbiter:
         self._lock_state: dict[str, tuple[bool, float]] = {}
         self._last_heading = 0.0
         self.active_behavior = STOP
+        self.rejected: Counter[str] = Counter()  # faulty commands by reason
 
-    def update(self, command: Command, stamp: float) -> None:
-        """Store the latest command of ``command.behavior``, stamped ``stamp`` (s, the tick it answers)."""
+    def update(self, command: Command, stamp: float) -> str | None:
+        """Store the latest command of ``command.behavior``, stamped ``stamp`` (s, the tick it answers).
+
+        A faulty active command (``command_fault``) is not stored: its reason is returned and counted
+        in ``rejected``, and the input's previous command stays (it times out as usual)."""
         if command.behavior not in self._inputs:
             raise ValueError(f"unknown arbiter input {command.behavior!r}; configured: {sorted(self._inputs)}")
+        fault = command_fault(command, self.params.max_speed)
+        if fault is not None:
+            self.rejected[fault] += 1
+            return fault
         self._latest[command.behavior] = (command, float(stamp))
+        return None
 
     def set_lock(self, name: str, engaged: bool, stamp: float) -> None:
         """Set lock ``name`` engaged/released at time ``stamp`` (s)."""
@@ -162,8 +178,6 @@ class Arbiter:
             cmd, stamp = entry
             if not cmd.active or now - stamp > inp.timeout:
                 continue
-            if not (math.isfinite(cmd.heading) and math.isfinite(cmd.speed)):
-                continue  # a malformed bid must never reach guidance: treat it as inactive
             self._last_heading = cmd.heading
             self.active_behavior = inp.name
             return ArbiterResult(cmd, inp.name)

@@ -36,6 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cpt_ros.fields import check, spec
+from cpt_ros.types import Input, lower_wish  # noqa: F401  (lower_wish: the rule for notify_wanted)
+
 from .geometry import wrap_angle
 from .types import Command, Sensing
 
@@ -126,41 +129,35 @@ class AvoidObstacleParams:
     track_memory : s of own track kept to back out along. Default 60.0.
     """
 
-    safety_distance: float = 8.0
-    release_distance: float = 12.0
-    clearance: float = 2.0
-    heading_step: float = math.radians(5.0)
-    turn_rate: float = 1.0
-    path_step: float = 1.0
-    min_speed: float = 1.0
-    side_penalty: float = math.radians(30.0)
-    contact_memory: float = 120.0
-    contact_cell: float = 0.5
-    max_contacts: int = 3000
-    speed: float | None = None
-    stuck_window: float = 4.0
-    progress_ratio: float = 0.5
-    min_expected_speed: float = 0.5
-    speed_over_ground: bool = True
-    escape_duration: float = 12.0
-    escape_speed: float = 2.0
-    held_ratio: float = 0.15
-    escape_margin: float = 2.0
-    escape_turn: float = math.radians(150.0)
-    soft_radius: float = 4.0
-    soft_offset: float = 2.0
-    soft_memory: float = 300.0
-    max_soft: int = 16
-    track_memory: float = 60.0
+    safety_distance: float = spec(8.0, lo=0.0, hi=1000.0, unit="m")
+    release_distance: float = spec(12.0, lo=0.0, hi=1000.0, unit="m")
+    clearance: float = spec(2.0, lo=0.0, hi=100.0, unit="m")
+    heading_step: float = spec(0.0873, lo=1e-3, hi=math.pi, unit="rad")
+    turn_rate: float = spec(1.0, lo=0.01, hi=100.0, unit="rad/s")
+    path_step: float = spec(1.0, lo=0.05, hi=100.0, unit="m")
+    min_speed: float = spec(1.0, lo=0.0, hi=20.0, unit="m/s")
+    side_penalty: float = spec(0.5236, lo=0.0, hi=2.0 * math.pi, unit="rad")
+    contact_memory: float = spec(120.0, lo=0.0, hi=1e6, unit="s")
+    contact_cell: float = spec(0.5, lo=0.01, hi=100.0, unit="m")
+    max_contacts: int = spec(3000, lo=1, hi=1_000_000)
+    speed: float | None = spec(None, lo=0.0, hi=20.0, unit="m/s")
+    stuck_window: float = spec(4.0, lo=1e-3, hi=1e6, unit="s")
+    progress_ratio: float = spec(0.5, lo=0.0, hi=1.0)
+    min_expected_speed: float = spec(0.5, lo=0.0, hi=20.0, unit="m/s")
+    speed_over_ground: bool = spec(True)
+    escape_duration: float = spec(12.0, lo=0.0, hi=1e6, unit="s")
+    escape_speed: float = spec(2.0, lo=0.0, hi=20.0, unit="m/s")
+    held_ratio: float = spec(0.15, lo=0.0, hi=1.0)
+    escape_margin: float = spec(2.0, lo=0.0, hi=1000.0, unit="m")
+    escape_turn: float = spec(2.618, lo=0.0, hi=math.pi, unit="rad")
+    soft_radius: float = spec(4.0, lo=0.0, hi=1e4, unit="m")
+    soft_offset: float = spec(2.0, lo=-1e4, hi=1e4, unit="m")
+    soft_memory: float = spec(300.0, lo=0.0, hi=1e6, unit="s")
+    max_soft: int = spec(16, lo=0, hi=1_000_000)
+    track_memory: float = spec(60.0, lo=0.0, hi=1e6, unit="s")
 
-
-def lower_wish(commands, order) -> Command | None:
-    """The lower layers' wish for :meth:`AvoidObstacle.notify_wanted`: the highest-priority active
-    command among ``commands`` (``order``: behavior names, low -> high priority), or None.
-
-    The runner and the avoid node both use this rule, so they hand the layer the same wish."""
-    active = [c for c in commands if c.active and c.behavior in order]
-    return max(active, key=lambda c: order.index(c.behavior), default=None)
+    def __post_init__(self):
+        check(self)
 
 
 def predict_paths(x: float, y: float, yaw: float, headings, speed: float, turn_rate: float,
@@ -257,6 +254,8 @@ class AvoidObstacle:
     stuck_events : how often the stuck detector fired.
     """
 
+    #: the tick's sonar scan with its Sensing; after tick k-1 the lower layers' wish, then the guidance
+    INPUTS = (Input("sensing"), Input("scan"), Input("wanted", -1), Input("command", -1))
     #: candidates evaluated per batch (cheapest first); the first batch holding a free one decides
     BATCH = 12
 

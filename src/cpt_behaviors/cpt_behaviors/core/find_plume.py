@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from cpt_ros.fields import FieldError, check, spec
+
 from .geometry import FlowFilter, wrap_angle
 from .types import Command, Sensing
 
@@ -39,14 +41,26 @@ class FindPlumeParams:
         10 Hz, lag far below the ~31 s large-meander period.
     """
 
-    x_min: float = 0.0
-    x_max: float = 100.0
-    y_min: float = -50.0
-    y_max: float = 50.0
-    speed: float = 2.5
-    sweep_angle: float = math.radians(15.0)
-    margin: float = 6.0
-    flow_tau: float = 2.0
+    x_min: float = spec(0.0, lo=-1e5, hi=1e5, unit="m")
+    x_max: float = spec(100.0, lo=-1e5, hi=1e5, unit="m")
+    y_min: float = spec(-50.0, lo=-1e5, hi=1e5, unit="m")
+    y_max: float = spec(50.0, lo=-1e5, hi=1e5, unit="m")
+    speed: float = spec(2.5, lo=0.0, hi=20.0, unit="m/s")
+    sweep_angle: float = spec(0.2618, lo=0.0, hi=1.5, unit="rad")
+    margin: float = spec(6.0, lo=0.0, hi=1000.0, unit="m")
+    flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
+
+    def __post_init__(self):
+        check(self)
+        _check_area(self)
+
+
+def _check_area(p) -> None:
+    """x_min < x_max and y_min < y_max (the area the sweep or the map covers)."""
+    for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
+        if not getattr(p, lo) < getattr(p, hi):
+            raise FieldError(hi, f"{getattr(p, hi)!r} is not above {lo} ({getattr(p, lo)!r}); allowed {hi} > {lo}",
+                             type(p))
 
 
 class FindPlume:

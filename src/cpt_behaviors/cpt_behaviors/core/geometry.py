@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["FlowFilter", "wrap_angle", "heading_to"]
+__all__ = ["FlowFilter", "heading_to", "over_ground", "wrap_angle"]
 
 
 def wrap_angle(a: float) -> float:
@@ -19,6 +19,32 @@ def wrap_angle(a: float) -> float:
 def heading_to(x: float, y: float, gx: float, gy: float) -> float:
     """ENU heading from (x, y) to (gx, gy), rad."""
     return math.atan2(gy - y, gx - x)
+
+
+def over_ground(heading: float, speed: float, u: float, v: float, max_speed: float) -> tuple[float, float]:
+    """The through-water (heading rad, speed m/s) that makes ``speed`` over ground along ``heading`` in the
+    measured current (u, v) m/s — for a vehicle whose speed loop holds speed through water
+    (``vehicle.speed_mode: water``): water velocity = wanted ground velocity − current.
+
+    Bounded by ``max_speed``: if the wanted ground speed needs more, the fastest ground speed along the
+    same track; if no speed along the track is possible (a cross- or head-current stronger than the
+    vehicle), full speed against the part of the current that pushes it off. A non-finite current
+    (a dropped sample) leaves the command as it is.
+    """
+    if not (math.isfinite(u) and math.isfinite(v)) or speed <= 0.0:
+        return heading, speed
+    dx, dy = math.cos(heading), math.sin(heading)
+    wx, wy = speed * dx - u, speed * dy - v
+    if math.hypot(wx, wy) > max_speed:
+        along = dx * u + dy * v
+        disc = along * along - (u * u + v * v) + max_speed * max_speed
+        s = along + math.sqrt(disc) if disc >= 0.0 else -1.0
+        if s > 0.0:
+            wx, wy = s * dx - u, s * dy - v
+        else:
+            n = math.hypot(wx, wy)
+            wx, wy = max_speed * wx / n, max_speed * wy / n
+    return math.atan2(wy, wx), min(math.hypot(wx, wy), max_speed)
 
 
 class FlowFilter:

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from cpt_ros.fields import FieldError, check, spec
+
 from .geometry import FlowFilter, wrap_angle
 from .types import Command, DetectionParams, Lcdp, Sensing
 
@@ -31,9 +33,9 @@ class MaintainPlumeParams:
     Attributes
     ----------
     detection : threshold and λ (shared with Reacquire-Plume so both agree on when contact is lost).
-    beta : β, rad, Track-In offset from up-flow towards the plume side. Default 30°, mid paper-family
-        20–45°: 87 % of the speed goes up-flow while the vehicle still crosses a plume of width w in
-        w / (v sin β) = w s at 2 m/s, so a plume exit (and a counter-turn) happens every few metres.
+    beta : β, rad, Track-In offset from up-flow towards the plume side. Default 45° (0.7854), the
+        wide end of the paper-family 20–45°: at a 1.2 Hz fluorometer the vehicle re-crosses the plume
+        often enough (71 % of the speed still goes up-flow).
     beta_out : rad, Track-Out offset (after the counter-turn). Default 45°: a steeper cut back across
         the plume than Track-In, since the plume is known to be to that side, yet still up-flow.
     counter_turn_delay : s without a detection before the counter-turn. Default 0.3 s (3 ticks at
@@ -44,11 +46,16 @@ class MaintainPlumeParams:
     """
 
     detection: DetectionParams = field(default_factory=DetectionParams)
-    beta: float = math.radians(30.0)
-    beta_out: float = math.radians(45.0)
-    counter_turn_delay: float = 0.3
-    speed: float = 2.0
-    flow_tau: float = 2.0
+    beta: float = spec(0.7854, lo=0.0, hi=math.pi / 2, unit="rad")
+    beta_out: float = spec(0.7854, lo=0.0, hi=math.pi / 2, unit="rad")
+    counter_turn_delay: float = spec(0.3, lo=0.0, hi=100.0, unit="s")
+    speed: float = spec(2.0, lo=0.0, hi=20.0, unit="m/s")
+    flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
+
+    def __post_init__(self):
+        if not isinstance(self.detection, DetectionParams):
+            raise FieldError("detection", f"{type(self.detection).__name__} is not a DetectionParams", type(self))
+        check(self)
 
 
 class MaintainPlume:
@@ -59,6 +66,9 @@ class MaintainPlume:
     phase : "idle" (no contact), "track_in" or "track_out".
     t_last, x_last, y_last : T_last and the last detection point, or None before the first detection.
     """
+
+    #: each LCDP, popped after the step that made it (Declare-Source consumes it)
+    OUTPUTS = ("lcdp",)
 
     def __init__(self, params: MaintainPlumeParams | None = None) -> None:
         self.params = params or MaintainPlumeParams()

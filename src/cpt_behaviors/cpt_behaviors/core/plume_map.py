@@ -29,6 +29,11 @@ Two models, two maps:
   cell (q = 1 − exp(−r h w)): m⁻ = 1 − (1 − T m)(1 − q); observation: Bayes on the vehicle's cell with
   P_d, P_f. Cells are treated as independent (exact when each cell has one parent, e.g. a pure
   shift, or a single cell; test_plume_map).
+
+Cost: a tick is the transition of the presence map, 2 × (window / h) chain steps, one
+(ny × L) · (L × nx) matrix product (L = window / h transitions: 600 at the defaults, ~1 M
+multiply-adds, the largest part) and the per-cell Bayes update; the loops are compiled
+(``plume_map_kernels``), the transcendental functions vectorised numpy.
 """
 
 from __future__ import annotations
@@ -38,9 +43,13 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from cpt_ros.fields import FieldError, check, spec
+
+from . import plume_map_kernels as kn
+from .find_plume import _check_area
 from .geometry import FlowFilter, heading_to
+from .plume_map_kernels import axis_operator
 from .types import Command, DetectionParams, Sensing
 
 __all__ = ["GridInfo", "PlumeMap", "PlumeMapBehavior", "PlumeMapBehaviorParams", "PlumeMapParams", "axis_operator"]
@@ -76,29 +85,35 @@ class PlumeMapParams:
     max_dt : s, an update longer than this (a gap in the data) is applied as several. Default 1.0.
     """
 
-    x_min: float = 0.0
-    x_max: float = 100.0
-    y_min: float = -50.0
-    y_max: float = 50.0
-    cell: float = 2.5
-    spread: float = 1.0
-    release_rate: float = 10.0
-    p_detect: float = 0.1
-    p_false: float = 0.002
-    window: float = 60.0
-    evidence_weight: float = 0.1
-    flow_tau: float = 2.0
-    max_dt: float = 1.0
+    x_min: float = spec(0.0, lo=-1e5, hi=1e5, unit="m")
+    x_max: float = spec(100.0, lo=-1e5, hi=1e5, unit="m")
+    y_min: float = spec(-50.0, lo=-1e5, hi=1e5, unit="m")
+    y_max: float = spec(50.0, lo=-1e5, hi=1e5, unit="m")
+    cell: float = spec(2.5, lo=0.1, hi=1e4, unit="m")
+    spread: float = spec(1.0, lo=0.0, hi=100.0, unit="m^2/s")
+    release_rate: float = spec(10.0, lo=0.0, hi=1000.0, unit="1/s")
+    p_detect: float = spec(0.1, lo=0.0, hi=1.0, strict=True)
+    p_false: float = spec(0.002, lo=0.0, hi=1.0)
+    window: float = spec(60.0, lo=0.0, hi=1e9, strict=True, unit="s")
+    evidence_weight: float = spec(0.1, lo=0.0, hi=1.0, strict=True)
+    flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
+    max_dt: float = spec(1.0, lo=0.01, hi=1000.0, unit="s")
 
     def __post_init__(self):
-        if not (self.x_max > self.x_min and self.y_max > self.y_min and self.cell > 0.0):
-            raise ValueError(f"plume_map: need x_max > x_min, y_max > y_min and cell > 0, got {self}")
-        if not (0.0 <= self.p_false < self.p_detect <= 1.0):
-            raise ValueError(f"plume_map: need 0 <= p_false < p_detect <= 1, got {self.p_false}, {self.p_detect}")
-        if not (0.0 < self.evidence_weight <= 1.0):
-            raise ValueError(f"plume_map.evidence_weight must be in (0, 1], got {self.evidence_weight}")
-        if self.spread < 0.0 or self.release_rate < 0.0 or self.window <= 0.0 or self.max_dt <= 0.0:
-            raise ValueError("plume_map: spread, release_rate >= 0 and window, max_dt > 0 required")
+        check(self)
+        _check_area(self)
+        if not self.p_false < self.p_detect:
+            raise FieldError("p_false", f"{self.p_false!r} is not below p_detect ({self.p_detect!r}); "
+                                        "allowed p_false < p_detect", type(self))
+        nx = max(1, math.ceil((self.x_max - self.x_min) / self.cell - 1e-9))
+        ny = max(1, math.ceil((self.y_max - self.y_min) / self.cell - 1e-9))
+        if nx * ny > MAX_CELLS:
+            raise FieldError("cell", f"{self.cell!r} gives {nx} x {ny} cells over the area; allowed at most "
+                                     f"{MAX_CELLS} cells", type(self))
+
+
+#: cells of the plume map at most (1000 x 1000; each update sweeps every cell several times)
+MAX_CELLS = 1_000_000
 
 
 class GridInfo(NamedTuple):
@@ -110,58 +125,6 @@ class GridInfo(NamedTuple):
     resolution: float
     width: int
     height: int
-
-
-def axis_operator(velocity: float, spread: float, h: float, cell: float) -> tuple[int, float, float, float]:
-    """1-D transition for h s: (sub-steps n, w_minus, w_stay, w_plus) of each sub-step (push form:
-    a cell sends w_plus to i+1, w_minus to i−1, keeps w_stay)."""
-    s = velocity * h / cell
-    d = spread * h / cell**2
-    n = max(1, math.ceil(abs(s) + 2.0 * d - 1e-12))
-    s, d = s / n, d / n
-    wp = max(s, 0.0) + d
-    wm = max(-s, 0.0) + d
-    return n, wm, 1.0 - wp - wm, wp
-
-
-def _push(a: np.ndarray, op: tuple[int, float, float, float], axis: int) -> np.ndarray:
-    """T a along ``axis`` (forward, mass moves; what leaves the grid is lost)."""
-    n, wm, w0, wp = op
-    for _ in range(n):
-        out = w0 * a
-        if axis == 1:
-            out[:, 1:] += wp * a[:, :-1]
-            out[:, :-1] += wm * a[:, 1:]
-        else:
-            out[1:, :] += wp * a[:-1, :]
-            out[:-1, :] += wm * a[1:, :]
-        a = out
-    return a
-
-
-@njit(cache=True)
-def _backward_chains(c: int, size: int, ops: np.ndarray, out: np.ndarray) -> None:
-    """Rows i of ``out`` (L × size): f_0 = e_c, f_{i+1} = T_i^T f_i with T_i from ``ops[i]`` =
-    (n, w_minus, w_stay, w_plus), newest first (the adjoint, up-flow propagation of one cell)."""
-    f = np.zeros(size)
-    g = np.zeros(size)
-    f[c] = 1.0
-    for i in range(ops.shape[0]):
-        for j in range(size):
-            out[i, j] = f[j]
-        n = int(ops[i, 0])
-        wm, w0, wp = ops[i, 1], ops[i, 2], ops[i, 3]
-        for _ in range(n):
-            # (T^T f)_j = w0 f_j + wp f_{j+1} + wm f_{j-1}
-            for j in range(size):
-                v = w0 * f[j]
-                if j + 1 < size:
-                    v += wp * f[j + 1]
-                if j > 0:
-                    v += wm * f[j - 1]
-                g[j] = v
-            for j in range(size):
-                f[j] = g[j]
 
 
 class PlumeMap:
@@ -195,16 +158,36 @@ class PlumeMap:
 
     def reset(self) -> None:
         self._flow.reset()
-        self.presence = np.zeros((self.ny, self.nx))
-        self._loglik = np.zeros((self.ny, self.nx))
-        self.source = np.exp(self._log_prior)
-        # transition history, chronological rows [start, end): h, then (n, w−, w0, w+) for x and y
+        # presence, source log-likelihood, source posterior, log prior: one array the kernel updates
+        self._state = np.zeros((4, self.ny, self.nx))
+        self._state[2] = np.exp(self._log_prior)
+        self._state[3] = self._log_prior
+        # transition history, chronological rows [start, end) = _ctr: h, then (n, w−, w0, w+) for x and y
         self._hist = np.zeros((256, 9))
-        self._start = self._end = 0
-        self._hist_s = 0.0
+        self._ctr = np.zeros(2, dtype=np.int64)
+        self._hsum = np.zeros(1)  # Σ h over the window
+        self._work = np.empty((self.ny, self.nx))
+        self._em = np.empty((self.ny, self.nx))
+        p = self.params
+        self._prm = np.array([p.spread, p.cell, p.release_rate, p.p_detect, p.p_false, p.evidence_weight, p.window])
         self._t: float | None = None
         self.n_updates = 0
         self.n_detections = 0
+
+    @property
+    def presence(self) -> np.ndarray:
+        """P(odor present in cell | observations), (ny, nx) (a view the next update overwrites)."""
+        return self._state[0]
+
+    @property
+    def source(self) -> np.ndarray:
+        """P(source in cell | observations), (ny, nx), sums to 1 (a view the next update overwrites)."""
+        return self._state[2]
+
+    @property
+    def window_transitions(self) -> int:
+        """Transitions the backward pass uses now (the window's rows)."""
+        return int(self._ctr[1] - self._ctr[0])
 
     # -- geometry ---------------------------------------------------------------------------------
     @property
@@ -228,7 +211,8 @@ class PlumeMap:
     # -- the HMM ----------------------------------------------------------------------------------
     def update(self, s: Sensing, detected: bool) -> None:
         """One tick: transition by the filtered measured flow since the last update, then the
-        binary observation (detection / non-detection) at the vehicle's cell."""
+        binary observation (detection / non-detection) at the vehicle's cell (compiled loops in
+        ``plume_map_kernels``, vectorised transcendental functions in numpy)."""
         p = self.params
         u, v = self._flow.update(s.t, s.flow_u, s.flow_v)
         h = 0.0 if self._t is None else s.t - self._t
@@ -238,71 +222,51 @@ class PlumeMap:
         if not (math.isfinite(u) and math.isfinite(v)):
             u = v = 0.0  # no flow measured yet: odor only spreads
         n_sub = max(1, math.ceil(h / p.max_dt - 1e-12))
-        for _ in range(n_sub):
-            self._transition(h / n_sub, u, v)
+        self._reserve(n_sub)
         self.n_updates += 1
         cell = self.cell_of(s.x, s.y)
         if cell is None:
+            iy = ix = -1
+        else:
+            iy, ix = cell
+            self.n_detections += int(bool(detected))
+        z = bool(detected)
+        # presence: expm1(−r h w) of the source posterior w, then the transitions and the observation
+        em = self._em
+        np.expm1(np.multiply(self._state[2], -p.release_rate * (h / n_sub), out=em), out=em)
+        kn.transition_and_observe(self._state, self._hist, self._ctr, self._hsum, h, n_sub, u, v, ix, iy, z,
+                                  self._prm, em, self._work)
+        if cell is None:
             return
-        self.n_detections += int(bool(detected))
-        self._observe_presence(cell, bool(detected))
-        self._observe_source(cell, bool(detected))
+        # source: tempered Bayes with the probability of the observation under every source cell
+        # (μ in _work); the transcendental functions in numpy's vectorised loops
+        np.expm1(np.negative(self._work, out=em), out=em)
+        kn.detection_probability(em, z, self._prm)
+        top = kn.accumulate(self._state, np.log(em, out=em), self._prm)
+        np.exp(np.subtract(em, top, out=em), out=em)
+        np.divide(em, em.sum(), out=self._state[2])
 
-    def _transition(self, h: float, u: float, v: float) -> None:
-        p = self.params
-        opx = axis_operator(u, p.spread, h, p.cell)
-        opy = axis_operator(v, p.spread, h, p.cell)
-        self._append(h, opx, opy)
-        moved = _push(_push(self.presence, opx, 1), opy, 0)
-        q = -np.expm1(-p.release_rate * h * self.source)
-        self.presence = 1.0 - (1.0 - np.minimum(moved, 1.0)) * (1.0 - q)
-
-    def _append(self, h: float, opx: tuple, opy: tuple) -> None:
-        if self._end == self._hist.shape[0]:  # compact (amortised O(1)), grow if the window needs it
-            n = self._end - self._start
-            buf = self._hist if n < self._hist.shape[0] // 2 else np.zeros((2 * self._hist.shape[0], 9))
-            buf[:n] = self._hist[self._start:self._end]
-            self._hist, self._start, self._end = buf, 0, n
-        self._hist[self._end] = (h, *opx, *opy)
-        self._end += 1
-        self._hist_s += h
-        while self._end - self._start > 1 and self._hist_s - self._hist[self._start, 0] >= self.params.window - 1e-9:
-            self._hist_s -= self._hist[self._start, 0]
-            self._start += 1
-
-    def _observe_presence(self, cell: tuple[int, int], z: bool) -> None:
-        p = self.params
-        m = self.presence[cell]
-        a, b = (p.p_detect, p.p_false) if z else (1.0 - p.p_detect, 1.0 - p.p_false)
-        den = a * m + b * (1.0 - m)
-        self.presence[cell] = a * m / den if den > 0.0 else m
+    def _reserve(self, n: int) -> None:
+        """Room for ``n`` more history rows: compact the window to the front (amortised O(1)), grow if
+        it needs more than half the buffer."""
+        start, end = int(self._ctr[0]), int(self._ctr[1])
+        size = self._hist.shape[0]
+        if end + n <= size:
+            return
+        keep = end - start
+        while keep + n > size // 2:
+            size *= 2
+        buf = self._hist if size == self._hist.shape[0] else np.zeros((size, 9))
+        buf[:keep] = self._hist[start:end]
+        self._hist = buf
+        self._ctr[:] = (0, keep)
 
     def expected_filaments(self, cell: tuple[int, int]) -> np.ndarray:
         """μ_S(cell, now) for every source cell S, (ny, nx): the backward (adjoint) pass."""
-        p = self.params
-        iy, ix = cell
-        hist = np.ascontiguousarray(self._hist[self._start:self._end][::-1])  # newest first
-        L = hist.shape[0]
-        if L == 0:
-            return np.zeros((self.ny, self.nx))
-        hs = hist[:, 0]
-        ox = np.ascontiguousarray(hist[:, 1:5])
-        oy = np.ascontiguousarray(hist[:, 5:9])
-        fx = np.empty((L, self.nx))
-        fy = np.empty((L, self.ny))
-        _backward_chains(ix, self.nx, ox, fx)
-        _backward_chains(iy, self.ny, oy, fy)
-        # Emission i (after transition i) is moved by the transitions newer than i: row i of the chains.
-        return p.release_rate * (fy.T * hs) @ fx
-
-    def _observe_source(self, cell: tuple[int, int], z: bool) -> None:
-        p = self.params
-        mu = self.expected_filaments(cell)
-        p1 = p.p_false + (p.p_detect - p.p_false) * (-np.expm1(-mu))
-        self._loglik += p.evidence_weight * np.log(p1 if z else 1.0 - p1)
-        lp = self._log_prior + self._loglik
-        w = np.exp(lp - lp.max())
-        self.source = w / w.sum()
+        out = np.empty((self.ny, self.nx))
+        kn.expected_filaments(self._hist, int(self._ctr[0]), int(self._ctr[1]), int(cell[1]), int(cell[0]),
+                              self.params.release_rate, out)
+        return out
 
     # -- outputs ----------------------------------------------------------------------------------
     def most_likely_source(self) -> tuple[float, float, float]:
@@ -351,11 +315,17 @@ class PlumeMapBehaviorParams:
 
     map: PlumeMapParams = field(default_factory=PlumeMapParams)
     detection: DetectionParams = field(default_factory=DetectionParams)
-    reacquire_max_duration: float = 60.0
-    max_duration: float = 90.0
-    min_probability: float = 0.05
-    goal_radius: float = 5.0
-    speed: float = 2.0
+    reacquire_max_duration: float = spec(60.0, lo=0.0, hi=1e6, unit="s")
+    max_duration: float = spec(90.0, lo=0.0, hi=1e6, unit="s")
+    min_probability: float = spec(0.05, lo=0.0, hi=1.0)
+    goal_radius: float = spec(5.0, lo=0.0, hi=1e4, unit="m")
+    speed: float = spec(2.0, lo=0.0, hi=20.0, unit="m/s")
+
+    def __post_init__(self):
+        for name, cls in (("map", PlumeMapParams), ("detection", DetectionParams)):
+            if not isinstance(getattr(self, name), cls):
+                raise FieldError(name, f"{type(getattr(self, name)).__name__} is not a {cls.__name__}", type(self))
+        check(self)
 
 
 class PlumeMapBehavior:

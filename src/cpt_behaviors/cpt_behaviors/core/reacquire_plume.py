@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from cpt_ros.fields import FieldError, check, spec
+
 from .geometry import FlowFilter, heading_to
 from .types import Command, DetectionParams, Sensing
 
@@ -48,13 +50,19 @@ class ReacquirePlumeParams:
     """
 
     detection: DetectionParams = field(default_factory=DetectionParams)
-    leaf_radius: float = 5.0
-    leaf_angles: tuple[float, ...] = (math.radians(60.0), math.radians(-60.0), math.radians(180.0))
-    n_segments: int = 8
-    accept_radius: float = 1.0
-    max_duration: float = 60.0
-    speed: float = 2.0
-    flow_tau: float = 2.0
+    leaf_radius: float = spec(5.0, lo=0.1, hi=1000.0, unit="m")
+    leaf_angles: tuple[float, ...] = spec((1.0472, -1.0472, 3.1416), lo=-2.0 * math.pi, hi=2.0 * math.pi,
+                                          min_length=1, max_length=16, unit="rad")
+    n_segments: int = spec(8, lo=2, hi=1000)
+    accept_radius: float = spec(1.0, lo=0.01, hi=100.0, unit="m")
+    max_duration: float = spec(60.0, lo=0.0, hi=1e6, unit="s")
+    speed: float = spec(2.0, lo=0.0, hi=20.0, unit="m/s")
+    flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
+
+    def __post_init__(self):
+        if not isinstance(self.detection, DetectionParams):
+            raise FieldError("detection", f"{type(self.detection).__name__} is not a DetectionParams", type(self))
+        check(self)
 
 
 def petal_waypoints(
@@ -143,15 +151,34 @@ class ReacquirePlume:
         self._waypoints = [(self.x_last, self.y_last)]
         self.phase = "return"
 
-    def _next_petal(self) -> bool:
+    def _petal(self, k: int) -> list[tuple[float, float]]:
+        """Petal k's waypoints with the current up-flow estimate (fixed once the petal starts)."""
         p = self.params
-        self._leaf += 1
-        if self._leaf >= len(p.leaf_angles):
-            return False
-        axis = self._flow.upflow + self._mirror * p.leaf_angles[self._leaf]
+        axis = self._flow.upflow + self._mirror * p.leaf_angles[k]
         # Alternate the sense of rotation so consecutive petals leave P on opposite sides, like a
         # cloverleaf rather than a spiral.
-        ccw = (self._leaf % 2 == 0) == (self._mirror > 0)
-        self._waypoints = petal_waypoints(self.x_last, self.y_last, axis, p.leaf_radius, p.n_segments, ccw)
+        ccw = (k % 2 == 0) == (self._mirror > 0)
+        return petal_waypoints(self.x_last, self.y_last, axis, p.leaf_radius, p.n_segments, ccw)
+
+    def _next_petal(self) -> bool:
+        self._leaf += 1
+        if self._leaf >= len(self.params.leaf_angles):
+            return False
+        self._waypoints = self._petal(self._leaf)
         self.phase = f"petal_{self._leaf}"
         return True
+
+    def plan(self) -> list[tuple[float, float]]:
+        """The planned path for display (the layer node publishes it on cpt/plan/<layer> when the
+        phase changes): ``planned_petals`` end to end (each leg starts where the last ended, at P)."""
+        return [pt for leg in self.planned_petals() for pt in leg]
+
+    def planned_petals(self) -> list[list[tuple[float, float]]]:
+        """The cloverleaf still to fly while casting, for display (read-only): the rest of the
+        current leg (the return to P or the current petal), then every later petal with the current
+        up-flow estimate (a petal's axis is fixed when it starts, so later ones may still turn
+        with the flow); [] when not casting."""
+        if self.phase != "return" and not self.phase.startswith("petal_"):
+            return []
+        out = [list(self._waypoints)] if self._waypoints else []
+        return out + [self._petal(k) for k in range(self._leaf + 1, len(self.params.leaf_angles))]

@@ -6,80 +6,14 @@ positive). The types are frozen so a tick's sensing or command can be shared wit
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-__all__ = ["BEHAVIOR_NAMES", "Command", "DetectionParams", "Lcdp", "Sensing"]
+from cpt_ros.fields import check, spec
 
-#: Behavior names, in the default subsumption order low → high (see ``arbiter.DEFAULT_PRIORITY``).
-BEHAVIOR_NAMES = (
-    "find_plume",
-    "maintain_plume",
-    "reacquire_plume",
-    "plume_map",
-    "declare_source",
-    "avoid_obstacle",
-)
+__all__ = ["Command", "DetectionParams", "Lcdp", "Sensing"]
 
-
-@dataclass(frozen=True)
-class Sensing:
-    """What a behavior sees at one control tick (all measured, never ground truth).
-
-    Attributes
-    ----------
-    t : mission time, s.
-    x, y : vehicle position from navigation, m.
-    yaw : vehicle heading, rad, ENU.
-    flow_u, flow_v : measured water velocity at the vehicle (current meter, noisy), m/s.
-    concentration : fluorometer reading (>= 0), the simulator's concentration units.
-    """
-
-    t: float
-    x: float
-    y: float
-    yaw: float
-    flow_u: float
-    flow_v: float
-    concentration: float
-
-
-@dataclass(frozen=True)
-class Command:
-    """A heading/speed command from one behavior (or the arbiter's output).
-
-    ``active=False`` means the behavior does not bid this tick; heading and speed are then ignored.
-    """
-
-    behavior: str
-    active: bool
-    heading: float = 0.0
-    speed: float = 0.0
-
-
-@dataclass(frozen=True)
-class Lcdp:
-    """A last chemical detection point (LCDP, Li et al. Sec. III-B, Fig. 4).
-
-    The point (x_last, y_last) where the vehicle last detected the plume, reported once contact has
-    been lost for λ seconds.
-
-    Attributes
-    ----------
-    t_last : T_last, time of the last detection, s.
-    x, y : x_last, y_last, m.
-    flow_u, flow_v : low-pass filtered measured flow at T_last, m/s (for up-flow-aware declarators).
-    t_first : T_first, time of the first detection of this contact episode, s (NaN = unknown).
-        T_last − T_first is how long the vehicle stayed in the plume: short near the source, where
-        the plume is narrow, longer down-flow where it has spread (used by ``refined``).
-    """
-
-    t_last: float
-    x: float
-    y: float
-    flow_u: float = math.nan
-    flow_v: float = math.nan
-    t_first: float = math.nan
+# the data that crosses the wire is declared once, in the node kit (ROS-free module)
+from cpt_ros.types import Command, Lcdp, Sensing  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -99,8 +33,11 @@ class DetectionParams:
         λ·speed = 4 m (at 2 m/s) past the plume's end before casting.
     """
 
-    threshold: float = 1.0
-    lambda_s: float = 2.0
+    threshold: float = spec(1.0, lo=0.0, hi=1e30)
+    lambda_s: float = spec(2.0, lo=0.0, hi=1000.0, unit="s")
+
+    def __post_init__(self):
+        check(self)
 
     def detect(self, concentration: float) -> bool:
         """Binary detection (Sec. III-A): 1 if the concentration is above the threshold."""

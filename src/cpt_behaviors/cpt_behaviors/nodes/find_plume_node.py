@@ -3,15 +3,12 @@
 import sys
 
 from cpt_behaviors.core.find_plume import FindPlume, FindPlumeParams
-from cpt_behaviors.nodes.behavior_node import BehaviorNode
-from cpt_behaviors.nodes.common import run_node
-
-RANGES = {"x_min": (-1e6, 1e6), "x_max": (-1e6, 1e6), "y_min": (-1e6, 1e6), "y_max": (-1e6, 1e6),
-          "speed": (0.0, 20.0), "sweep_angle": (0.0, 1.5), "margin": (0.0, 1000.0), "flow_tau": (0.0, 100.0)}
+from cpt_ros.layer_node import LayerNode
+from cpt_ros.node import run_node
 
 
 def main(args=None) -> int:
-    return run_node(lambda: BehaviorNode("find_plume", FindPlume, FindPlumeParams(), RANGES), args)
+    return run_node(lambda: LayerNode("find_plume", FindPlume, FindPlumeParams()), args)
 
 
 if __name__ == "__main__":

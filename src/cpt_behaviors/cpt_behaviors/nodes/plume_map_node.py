@@ -1,13 +1,13 @@
 """cpt_plume_map_node: Construct-Plume-Map (HMM odor-presence and source-likelihood maps) as a node.
 
-Like the other behaviors it answers every tick on /cpt/cmd/plume_map (active after Reacquire-Plume
+Like the other behaviors it answers every tick on cpt/cmd/plume_map (active after Reacquire-Plume
 has failed: steer to the most likely source cell). In addition it publishes both maps as
 nav_msgs/OccupancyGrid, frame ``map``, every ``map_publish_period`` s of ROS time (the tick stamps
 in lockstep, the node clock otherwise), latched (transient_local, depth 1) so a late viewer gets
 the last map:
 
-* /cpt/plume_map — odor presence: cell value = round(100 · P(odor present in the cell)), 0..100.
-* /cpt/source_likelihood — source posterior, *relative*: round(100 · P(source in cell) / max over
+* cpt/plume_map — odor presence: cell value = round(100 · P(odor present in the cell)), 0..100.
+* cpt/source_likelihood — source posterior, *relative*: round(100 · P(source in cell) / max over
   cells), 0..100, so the most likely cell is 100 (the absolute probabilities sum to 1 over
   ~1600 cells and would round to 0). The absolute maximum and the most likely cell are in
   /diagnostics (``source max p``, ``most likely source``).
@@ -25,39 +25,30 @@ from nav_msgs.msg import OccupancyGrid
 
 from cpt_behaviors.core.plume_map import PlumeMap, PlumeMapBehavior, PlumeMapBehaviorParams
 from cpt_behaviors.core.types import Sensing
-from cpt_behaviors.core.wire import ns_to_stamp, to_ns
-from cpt_behaviors.nodes.behavior_node import BehaviorNode
-from cpt_behaviors.nodes.common import LATCHED, _descriptor, run_node
-
-AREA = (-1e6, 1e6)
-RANGES = {"reacquire_max_duration": (0.0, 1e6), "max_duration": (0.0, 1e6), "min_probability": (0.0, 1.0),
-          "goal_radius": (0.0, 1e4), "speed": (0.0, 20.0),
-          "detection.": {"threshold": (0.0, 1e30), "lambda_s": (0.0, 1000.0)},
-          "map.": {"x_min": AREA, "x_max": AREA, "y_min": AREA, "y_max": AREA, "cell": (1e-3, 1e4),
-                   "spread": (0.0, 1e4), "release_rate": (0.0, 1e6), "p_detect": (0.0, 1.0), "p_false": (0.0, 1.0),
-                   "window": (1e-3, 1e6), "evidence_weight": (0.0, 1.0), "flow_tau": (0.0, 100.0),
-                   "max_dt": (1e-3, 1e6)}}
-
-PRESENCE_TOPIC = "/cpt/plume_map"
-SOURCE_TOPIC = "/cpt/source_likelihood"
+from cpt_ros import codec, topics
+from cpt_ros.layer_node import LayerNode
+from cpt_ros.node import run_node
+from cpt_ros.params import descriptor
+from cpt_ros.qos import LATCHED
+from cpt_ros.wire import to_ns
 
 
-class PlumeMapNode(BehaviorNode):
+class PlumeMapNode(LayerNode):
     def __init__(self):
-        super().__init__("plume_map", PlumeMapBehavior, PlumeMapBehaviorParams(), RANGES)
-        period = self.declare_parameter("map_publish_period", 1.0, _descriptor(
+        super().__init__("plume_map", PlumeMapBehavior, PlumeMapBehaviorParams())
+        period = self.declare_parameter("map_publish_period", 1.0, descriptor(
             "map_publish_period", 1.0, "s of ROS time between two publications of the maps "
-            "(/cpt/plume_map, /cpt/source_likelihood); 0 = every tick.", (0.0, 1e6))).value
+            "(cpt/plume_map, cpt/source_likelihood); 0 = every tick.", (0.0, 1e6))).value
         self.map_period_ns = to_ns(float(period))
-        self.presence_pub = self.create_publisher(OccupancyGrid, PRESENCE_TOPIC, LATCHED)
-        self.source_pub = self.create_publisher(OccupancyGrid, SOURCE_TOPIC, LATCHED)
+        self.presence_pub = self.create_publisher(OccupancyGrid, topics.PLUME_MAP, LATCHED)
+        self.source_pub = self.create_publisher(OccupancyGrid, topics.SOURCE_LIKELIHOOD, LATCHED)
         self.last_map_ns: int | None = None
         g = self.core.map.grid_info
         self.get_logger().info(f"maps {g.width} x {g.height} cells of {g.resolution:g} m from "
                                f"({g.origin_x:g}, {g.origin_y:g}), every {float(period):g} s")
 
     def after_step(self, s: Sensing, stamp_ns: int) -> None:
-        self.diag.values["phase"] = self.core.phase
+        super().after_step(s, stamp_ns)
         if self.last_map_ns is not None and stamp_ns - self.last_map_ns < self.map_period_ns:
             return
         self.last_map_ns = stamp_ns
@@ -77,9 +68,7 @@ class PlumeMapNode(BehaviorNode):
 def grid_msg(plume_map: PlumeMap, values, stamp_ns: int, relative: bool = False) -> OccupancyGrid:
     """One map as nav_msgs/OccupancyGrid (frame map): 0..100 per cell (see the module docstring)."""
     g = plume_map.grid_info
-    msg = OccupancyGrid()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = "map"
+    msg = OccupancyGrid(header=codec.header(stamp_ns))
     msg.info.map_load_time = msg.header.stamp
     msg.info.resolution = float(g.resolution)
     msg.info.width, msg.info.height = int(g.width), int(g.height)

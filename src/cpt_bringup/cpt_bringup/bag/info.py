@@ -24,9 +24,14 @@ def _stamp(ns: int) -> str:
     return f"{time.strftime('%b %e %Y %H:%M:%S', time.gmtime(sec))}.{rem:09d} ({sec}.{rem:09d})"
 
 
-def bag_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any]:
-    """A JSON-able summary: topics, types, counts, duration, start/end, size, compression."""
+def bag_info(path: str | Path, reader: BagReader | None = None, check: bool = True) -> dict[str, Any]:
+    """A JSON-able summary: topics, types, counts, duration, start/end, size, compression, damage.
+
+    ``check``: read every chunk once (decompress, CRC) so a corrupt one is named even in a file
+    whose summary looks whole; the counts are then what can be read."""
     r = reader or BagReader(path)
+    if check:
+        r.verify()
     return {
         "file": str(r.path),
         "size_bytes": r.size,
@@ -35,8 +40,11 @@ def bag_info(path: str | Path, reader: BagReader | None = None) -> dict[str, Any
         "library": r.library,
         "compression": sorted(r.compression),
         "chunks": r.statistics.chunk_count if r.statistics else 0,
-        "complete": r.recovery is None,
+        "complete": r.recovery is None and not r.gaps,
         "recovery": None if r.recovery is None else r.recovery.describe(),
+        "checked": check,
+        "gaps": [{"start": g.start, "end": g.end, "reason": g.reason} for g in r.gaps],
+        "damage": r.damage(),
         "message_count": r.message_count,
         "start_ns": r.start_time,
         "end_ns": r.end_time,
@@ -72,4 +80,11 @@ def format_info(info: dict[str, Any]) -> str:
         lines.append(f"{'Metadata:':{pad}}{', '.join(info['metadata'])}")
     if info["recovery"]:
         lines.append(f"{'Recovered:':{pad}}truncated bag: {info['recovery']}")
+    for g in info["gaps"]:
+        lines.append(f"{'Corrupt:':{pad}}bytes {g['start']}..{g['end']} ({g['end'] - g['start']} B) skipped: "
+                     f"{g['reason']}")
+    if info["gaps"] or info["recovery"]:
+        lines.append(f"{'Repair:':{pad}}cpt bag repair {info['file']} FIXED.mcap (a complete, indexed copy)")
+    elif info["checked"]:
+        lines.append(f"{'Integrity:':{pad}}every chunk decompresses and matches its CRC")
     return "\n".join(lines)

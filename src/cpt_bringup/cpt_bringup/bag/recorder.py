@@ -16,10 +16,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from . import qos as qos_mod
 from .writer import BagWriter
 
-__all__ = ["Recorder"]
+__all__ = ["DEPTH", "Recorder"]
 
 log = logging.getLogger(__name__)
 
+
+#: subscription history per topic: how far the recorder, at a low CPU priority, may lag a stream
+#: without losing a message (the simulator's tick streams keep as many: ``cpt_ros.qos.TICKS``)
+DEPTH = 1000
 
 class Recorder:
     """Record ``topics`` (None: every topic found, except hidden ``_``-prefixed ones) from ``node``.
@@ -28,7 +32,7 @@ class Recorder:
     """
 
     def __init__(self, node, writer: BagWriter, topics: Iterable[str] | None = None,
-                 exclude: Iterable[str] = (), depth: int = 100) -> None:
+                 exclude: Iterable[str] = (), depth: int = DEPTH) -> None:
         self.node = node
         self.writer = writer
         self.topics = None if topics is None else {self._absolute(t) for t in topics}

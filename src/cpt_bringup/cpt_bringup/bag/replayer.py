@@ -9,6 +9,7 @@ unless ``clock`` is off.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Iterable
 
@@ -30,7 +31,7 @@ class Replayer:
             raise BagError("rate must be >= 0 (0: as fast as possible)")
         self.node, self.reader, self.rate, self.clock = node, reader, float(rate), clock
         self.topics = list(reader.topics) if topics is None else list(topics)
-        reader._select(self.topics)  # BagError for unknown topics
+        reader.require_topics(self.topics)  # BagError for unknown topics
         if clock:
             self.topics = [t for t in self.topics if t != CLOCK_TOPIC]
         self.publishers = {}
@@ -59,22 +60,25 @@ class Replayer:
         msg.clock.sec, msg.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
         self._clock_pub.publish(msg)
 
-    def run(self, delay: float = 0.0, should_stop=lambda: False) -> int:
+    def run(self, delay: float = 0.0, should_stop=lambda: False, progress=None) -> int:
         """Publish everything in log_time order; returns the number of messages published.
 
-        ``delay``: s to wait after creating the publishers (discovery) before the first message.
+        ``delay``: s to wait after creating the publishers (discovery) before the first message;
+        ``progress(done, total)``: called as messages go out (in s of log time), for an ETA.
         """
-        msgs = list(self.reader.messages(self.topics)) if self.topics else []
-        if not msgs:
+        msgs = self.reader.messages(self.topics) if self.topics else iter(())
+        first = next(msgs, None)  # streamed: a bag of any size replays in constant memory
+        if first is None:
             return 0
-        t0 = msgs[0].log_time
+        t0 = first.log_time
         self.publish_clock(t0)
         if delay > 0:
             time.sleep(delay)
             self.publish_clock(t0)  # again, for subscribers matched during the delay
         wall0 = time.monotonic()
         last_clock = t0
-        for m in msgs:
+        span = max(0, self.reader.end_time - t0) / 1e9  # the bag's log-time span (the messages are streamed)
+        for m in itertools.chain([first], msgs):
             if should_stop():
                 break
             if self.rate > 0:
@@ -86,6 +90,8 @@ class Replayer:
                 last_clock = m.log_time
             self.publishers[m.topic].publish(m.data)
             self.published += 1
+            if progress is not None:
+                progress((m.log_time - t0) / 1e9, span)
         return self.published
 
     def wait_for_acks(self, timeout: float = 2.0) -> None:

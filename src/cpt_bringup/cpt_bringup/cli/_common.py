@@ -1,8 +1,20 @@
-"""Arguments shared by the subcommands that take a scenario."""
+"""Arguments shared by the subcommands that take a scenario, and the one check of output paths.
+
+Every command that writes a file or folder at the end of its work checks it here first
+(``output_file``, ``output_dir``), so a bad path is one line before any mission runs, never a
+traceback after them.
+"""
 
 from __future__ import annotations
 
+import os
+import stat
+from pathlib import Path
+
 from cpt_bringup.errors import CptError
+
+#: what matplotlib writes for cpt's figures (``--plot``)
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 
 
 def add_scenario_arguments(p, seed_default: int = 1) -> None:
@@ -26,3 +38,67 @@ def check_seed(seed: int) -> int:
     if not 0 <= seed < 2**32:
         raise CptError(f"--seed {seed}: expected an integer in 0 .. 4294967295")
     return seed
+
+
+def _probe(folder: Path, what: str) -> None:
+    """Create and remove a file in ``folder``: the only test that holds for root, /proc and
+    read-only mounts alike (``os.access`` says yes to root everywhere)."""
+    probe = folder / f".cpt-write-test-{os.getpid()}"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise CptError(f"{what}: cannot write in {folder} ({exc.strerror or exc})") from None
+
+
+def output_file(flag: str, path: str | os.PathLike, suffixes: tuple[str, ...] = ()) -> Path:
+    """A file written at the end of the work, checked now: a known extension, an existing writable
+    folder, and not itself a folder, a device or a FIFO. Nothing is created."""
+    p = Path(path)
+    what = f"{flag} {p}"
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise CptError(f"{what}: expected a {' / '.join(suffixes)} file name")
+    if p.name in ("", ".", ".."):
+        raise CptError(f"{what}: expected a file name")
+    folder = p.parent
+    if not folder.is_dir():
+        raise CptError(f"{what}: folder {folder} does not exist")
+    if p.exists():
+        mode = os.stat(p).st_mode
+        if not stat.S_ISREG(mode):
+            raise CptError(f"{what}: exists and is not a regular file")
+        if not os.access(p, os.W_OK):
+            raise CptError(f"{what}: exists and is not writable")
+    _probe(folder, what)
+    return p
+
+
+def output_dir(flag: str, path: str | os.PathLike) -> Path:
+    """A folder written into at the end of the work, checked now: a writable folder, or one that
+    can be created in the nearest existing folder above it. Nothing is created."""
+    p = Path(path)
+    what = f"{flag} {p}"
+    probe_in = p
+    while not probe_in.exists():
+        if probe_in.is_symlink():
+            raise CptError(f"{what}: {probe_in} is a broken link")
+        probe_in = probe_in.parent
+    if not probe_in.is_dir():
+        raise CptError(f"{what}: {probe_in} exists and is not a folder")
+    _probe(probe_in, what)
+    return p
+
+
+def check_dpi(dpi: int) -> int:
+    """A figure's resolution: 10 .. 600 dpi (a 7-inch figure at 600 dpi is 4200 px wide)."""
+    if not 10 <= dpi <= 600:
+        raise CptError(f"--dpi {dpi}: expected 10 .. 600")
+    return dpi
+
+
+def check_launch_outputs(args) -> None:
+    """``cpt launch``: --record (a .mcap file) and --run-dir (a folder), before the graph starts."""
+    if getattr(args, "record", None):
+        output_file("--record", args.record, (".mcap",))
+    if getattr(args, "run_dir", None):
+        output_dir("--run-dir", args.run_dir)

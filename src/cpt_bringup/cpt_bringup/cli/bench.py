@@ -11,12 +11,20 @@ import time
 from cpt_bringup import bench as bench_pkg
 
 COMMAND = "bench"
-HELP = "measure speed: simulator step, graph real-time factor, bag reading, vision fps"
+HELP = "measure speed: simulator step, graph real-time factor, bag reading, vision fps, plume map, Monte Carlo"
 DESCRIPTION = (
     "Runs each benchmark in cpt_bringup.bench and prints its figures. --json prints one JSON "
     "object whose keys include sim_step_us, sim_realtime_factor, sim_speedup_vs_loop, "
-    "graph_realtime_factor, bag_read_msgs_per_s, record_overhead, vision_fps "
-    "(each present once the part it measures exists)."
+    "graph_realtime_factor, bag_read_msgs_per_s, record_overhead, vision_fps, viz_overhead, foxglove_overhead, "
+    "live_view_overhead (a watched --foxglove view against no view: bounded at 15 %), "
+    "plume_map_tick_us, montecarlo_missions_per_s, montecarlo_best_missions_per_s "
+    "(each present once the part it measures exists). plume_map_tick_us: median µs of one Construct-Plume-Map "
+    "update over the ticks of a recorded mission (paper scenario with the map, seed 1), beside the runner's "
+    "median tick without the map (montecarlo_mission_tick_us) and their ratio; montecarlo_missions_per_s: "
+    "missions per wall second of cpt montecarlo (Dask, 2 workers, the first 300 missions of --seed 2026, "
+    "cluster start-up included) on the paper scenario; montecarlo_best_missions_per_s: the same (200 missions) "
+    "for declare.method=refined with the plume map, the best-scoring configuration. --only montecarlo runs "
+    "these (~1.5 min idle)."
 )
 
 

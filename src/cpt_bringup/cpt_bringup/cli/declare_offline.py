@@ -34,9 +34,16 @@ def run(args) -> int:
     from cpt_bringup.core.scenario import ScenarioError
 
     try:
-        r = declare_offline(args.bag, args.sets, args.from_sensors, args.scenario)
+        from pathlib import Path
+
+        from cpt_bringup.progress import Progress
+
+        r = declare_offline(args.bag, args.sets, args.from_sensors, args.scenario,
+                            progress=Progress(f"decoding {Path(args.bag).name}", unit="msgs"))
     except (BagError, ScenarioError) as exc:
         raise CptError(str(exc)) from None
+    if r.corrupt:
+        print(f"cpt declare-offline: warning: corrupt bag: {r.corrupt}", file=sys.stderr)
     if r.truncated:
         print(f"cpt declare-offline: warning: truncated bag: {r.truncated}", file=sys.stderr)
     for note in r.notes:
@@ -46,12 +53,13 @@ def run(args) -> int:
         return 0
     print(f"bag:       {r.bag} (scenario {r.scenario})")
     print(f"method:    {r.method} (eps_t {r.eps_t:g} m, n_dec {r.n_dec})")
-    print(f"LCDPs:     {r.lcdp_count} from {'re-derived sensors' if r.lcdps_from == 'sensors' else '/cpt/lcdp'}")
+    print(f"LCDPs:     {r.lcdp_total} from {'re-derived sensors' if r.lcdps_from == 'sensors' else '/cpt/lcdp'}")
     if r.declared is None:
         print("declared:  none")
     else:
-        print(f"declared:  ({r.declared[0]:.3f}, {r.declared[1]:.3f}) m at t = {r.t_declare_s:.2f} s "
-              f"after {r.lcdps_used} LCDPs")
+        when = f"t = {r.t_declare_s:.2f} s into the mission" if r.t_declare_s is not None else "t unknown"
+        print(f"declared:  ({r.declared[0]:.3f}, {r.declared[1]:.3f}) m at {when} (bag clock "
+              f"{r.t_declare_stamp_s:.2f} s) after {r.lcdps_used} LCDPs")
     if r.recorded_declared is None:
         print("recorded:  no /cpt/declared_source in the bag")
     else:

@@ -52,7 +52,9 @@ def relay_exchange(count: int, timeout: float) -> dict:
             "-r", "in:=/cpt_doctor/out", "-r", "out:=/cpt_doctor/back",
             "-p", "message_type:=cpt_interfaces/msg/GuidanceCommand"]
     child = subprocess.Popen(args, env=procs.ros_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    rclpy.init()
+    from cpt_ros import discovery
+
+    discovery.init()
     node = rclpy.create_node("cpt_doctor")
     got: list[GuidanceCommand] = []
     qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)

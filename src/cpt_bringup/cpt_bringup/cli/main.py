@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
+import threading
 
 import cpt_bringup
 from cpt_bringup import cli as cli_pkg
@@ -36,12 +38,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def stop_signals_interrupt() -> None:
+    """SIGINT and SIGTERM raise KeyboardInterrupt: Ctrl-C, ``kill`` (systemd, ``timeout``) and ``kill
+    -INT`` all take the commands' clean path (the abort with the arbiter's hand-back, partial results
+    kept). Also when SIGINT came in ignored: a background job of a non-interactive shell (CI, a batch
+    script's ``&``) starts with SIGINT ignored, and Python then installs no handler of its own. Only
+    the main thread may install handlers (``main`` called from another thread keeps the process's)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0
+    stop_signals_interrupt()
     try:
         return int(args._run(args) or 0)
     except CptError as exc:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from cpt_bringup.cli._common import add_scenario_arguments, check_seed, scenario_from_args
+from cpt_bringup.cli._common import FIGURE_SUFFIXES, add_scenario_arguments, check_seed, output_file, scenario_from_args
 
 COMMAND = "mission"
 HELP = "run one mission in-process (simulator, behaviors, arbiter, declarator in one loop)"
@@ -17,7 +17,7 @@ DESCRIPTION = (
 
 def add_arguments(p):
     add_scenario_arguments(p)
-    p.add_argument("--plot", metavar="PNG", help="write a figure of the mission (paper Fig. 3/5)")
+    p.add_argument("--plot", metavar="PNG", help="write a figure of the mission (paper Fig. 3/5; .png, .pdf, .svg, .jpg)")
     p.add_argument("--json", action="store_true", help="print the mission JSON object")
 
 
@@ -25,6 +25,8 @@ def run(args) -> int:
     from cpt_bringup.core.mission import Mission
 
     check_seed(args.seed)
+    if args.plot:
+        output_file("--plot", args.plot, FIGURE_SUFFIXES)  # now, not after the mission
     scenario = scenario_from_args(args)
     mission = Mission(scenario, args.seed, trace=bool(args.plot))
     result = mission.run()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import time
-from pathlib import Path
 
 from cpt_bringup.errors import CptError
 
@@ -63,14 +62,11 @@ def run(args) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from cpt_bringup.bag.errors import BagError
+    from cpt_bringup.cli._common import output_file
 
-    path = Path(args.bag)
-    if path.suffix != ".mcap":
-        raise CptError(f"{path}: the bag file name must end in .mcap")
+    path = output_file("BAG", args.bag, (".mcap",))
     if path.exists() and not args.force:
         raise CptError(f"{path} exists; pass --force to overwrite it")
-    if not path.parent.exists():
-        raise CptError(f"directory {path.parent} does not exist")
     if args.duration is not None and args.duration <= 0:
         raise CptError("--duration must be > 0")
     if args.chunk_interval < 0:
@@ -87,11 +83,11 @@ def run(args) -> int:
             raise CptError(str(exc)) from None
     if args.domain is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     from cpt_bringup.nodes.recorder_node import RecorderNode, spin_until_signal
+    from cpt_ros import discovery
 
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    discovery.init(signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         t0 = time.monotonic()
@@ -110,7 +106,14 @@ def run(args) -> int:
         except BagError as exc:
             raise CptError(str(exc)) from None
         remaining = None if args.duration is None else max(0.0, args.duration - (time.monotonic() - t0))
-        spin_until_signal(node, remaining)
+        from cpt_bringup.progress import Progress
+
+        progress = Progress(f"recording {path.name}", unit="s" if remaining else "msgs")
+        if remaining:  # a known end: how far, and the ETA
+            spin_until_signal(node, remaining, lambda el: progress(min(el, remaining), remaining))
+        else:
+            spin_until_signal(node, None, lambda el: progress(node.recorder.received))
+        progress.close()
     finally:
         if node is not None:
             node.close()

@@ -43,7 +43,6 @@ def run(args) -> int:
         print(f"cpt replay: warning: truncated bag: {reader.recovery.describe()}", file=sys.stderr)
     if args.domain is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     import signal
 
@@ -54,7 +53,9 @@ def run(args) -> int:
 
     stop = []
     old = {s: signal.signal(s, lambda *_: stop.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    from cpt_ros import discovery
+
+    discovery.init(signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = rclpy.create_node("cpt_replay")
@@ -62,7 +63,11 @@ def run(args) -> int:
             replayer = Replayer(node, reader, args.rate, args.topics, args.clock)
         except BagError as exc:
             raise CptError(str(exc)) from None
-        n = replayer.run(delay=args.delay, should_stop=lambda: bool(stop))
+        from cpt_bringup.progress import Progress
+
+        progress = Progress(f"replaying {os.path.basename(args.bag)} at x{args.rate:g}", unit="s of log time")
+        n = replayer.run(delay=args.delay, should_stop=lambda: bool(stop), progress=progress)
+        progress.close()
         if not stop:
             replayer.wait_for_acks()
     finally:

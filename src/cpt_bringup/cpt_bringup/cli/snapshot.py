@@ -20,7 +20,7 @@ DESCRIPTION = (
 
 def add_arguments(p):
     p.add_argument("--t", type=float, default=0.0, metavar="SECONDS",
-                   help="mission time of the snapshot, s after the spin-up (default 0)")
+                   help="mission time of the snapshot, s after the spin-up, at most 2 x the scenario's t_max (default 0)")
     p.add_argument("--png", required=True, metavar="FILE", help="output PNG file")
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     p.add_argument("--scenario", default="paper", metavar="NAME|FILE",
@@ -28,13 +28,13 @@ def add_arguments(p):
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override one scenario key (repeatable)")
     p.add_argument("--field", action="store_true", help="also draw the concentration field (log10)")
-    p.add_argument("--dpi", type=int, default=100, help="figure resolution (default 100)")
+    p.add_argument("--dpi", type=int, default=100, help="figure resolution, 10 .. 600 (default 100)")
 
 
 def world_params_from(scenario: str, sets: list[str]):
     """WorldParams of the scenario; the simulator's defaults (the paper's) if no loader exists yet.
 
-    Returns (params, note); note says where the parameters came from when not from a scenario.
+    Returns (params, note, t_max); note says where the parameters came from when not from a scenario.
     """
     try:
         from cpt_bringup.core.scenario import load_scenario, world_params
@@ -48,9 +48,10 @@ def world_params_from(scenario: str, sets: list[str]):
             note = "no scenario loader yet (cpt_bringup.core.scenario): using the simulator's default (paper) parameters"
             if scenario not in (None, "paper") or sets:
                 note += f"; --scenario {scenario} / --set ignored"
-            return WorldParams(), note
+            return WorldParams(), note, 1000.0
     try:
-        return world_params(load_scenario(scenario, sets)), None
+        s = load_scenario(scenario, sets)
+        return world_params(s), None, float(s["t_max"])
     except ValueError as exc:  # ScenarioError and the dataclasses' checks
         raise CptError(str(exc)) from None
 
@@ -107,16 +108,18 @@ def render(world, png: Path, seed: int, field: bool = False, dpi: int = 100) -> 
 def run(args) -> int:
     import numpy as np
 
+    from cpt_bringup.cli._common import check_dpi, output_file
     from cpt_sim.core.world import World
 
     if not (math.isfinite(args.t) and args.t >= 0):
         raise CptError(f"--t {args.t}: expected a time >= 0 s")
     if not 0 <= args.seed < 2**32:
         raise CptError(f"--seed {args.seed}: expected an integer in 0 .. 4294967295")
-    png = Path(args.png)
-    if not png.parent.exists():
-        raise CptError(f"--png {png}: directory {png.parent} does not exist")
-    params, note = world_params_from(args.scenario, args.sets)
+    png = output_file("--png", args.png, (".png",))
+    check_dpi(args.dpi)
+    params, note, t_max = world_params_from(args.scenario, args.sets)
+    if args.t > 2 * t_max:  # no mission is simulated past T_hard = 2 T_max; later would only cost time
+        raise CptError(f"--t {args.t:g}: expected at most {2 * t_max:g} s (2 x the scenario's t_max)")
     if note:
         print(f"cpt snapshot: note: {note}", file=sys.stderr)
     world = World(params, np.random.default_rng(args.seed))

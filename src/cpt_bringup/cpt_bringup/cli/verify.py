@@ -81,23 +81,31 @@ def read_image(path: Path) -> np.ndarray:
 
 
 def bag_frames(path: Path, topic: str) -> Iterator[tuple[float, np.ndarray | Exception]]:
-    """(log time s, RGB frame) of the sensor_msgs/Image messages on ``topic``; a bad message gives its ImageError."""
+    """(log time s, RGB frame) of the sensor_msgs/Image messages on ``topic``; a message that does
+    not decode, or is not a valid image, gives its error instead of a frame (the others still count)."""
     from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.reader import BagReader
+    from cpt_bringup.bag.reader import BagReader, topic_list
     from cpt_vision.core.image import ImageError, rgb_from_buffer
 
     try:
         reader = BagReader(path)
+        if topic not in reader.topics:
+            raise CptError(f"{path}: no topic {topic[:80]} (topics: {topic_list(sorted(reader.topics)) or 'none'})")
+        decode = reader.decoder(topic)
+        for bm in reader.messages([topic]):
+            try:
+                msg = decode(bm.data)
+                frame = rgb_from_buffer(msg.data, msg.height, msg.width, msg.encoding, msg.step)
+            except ImageError as exc:
+                frame = exc
+            except Exception as exc:  # noqa: BLE001 - undecodable CDR: this frame only
+                frame = ImageError(f"message cannot be decoded as {reader.topics[topic].type} "
+                                   f"({(str(exc).splitlines() or [type(exc).__name__])[0][:120]})")
+            yield bm.log_time / 1e9, frame
     except BagError as exc:
         raise CptError(str(exc)) from None
-    if topic not in reader.topics:
-        raise CptError(f"{path}: no topic {topic} (topics: {', '.join(sorted(reader.topics)) or 'none'})")
-    for bm, msg in reader.deserialized([topic]):
-        try:
-            frame = rgb_from_buffer(msg.data, msg.height, msg.width, msg.encoding, msg.step)
-        except ImageError as exc:
-            frame = exc
-        yield bm.log_time / 1e9, frame
+    if reader.damage():
+        print(f"cpt verify: warning: damaged bag: {reader.damage()}", file=sys.stderr)
 
 
 def verify_frames(frames: Iterable[tuple[float, np.ndarray | Exception]], params) -> Iterator[dict]:
@@ -143,7 +151,7 @@ def _run_image(args) -> int:
         verdict = verify(image, _params(args))
     except ImageError as exc:
         raise CptError(f"{args.input}: {exc}") from None
-    if args.mask and not cv2.imwrite(args.mask, verdict.mask):
+    if args.mask and not cv2.imwrite(str(args.mask), verdict.mask):
         raise CptError(f"cannot write the mask to {args.mask}")
     out = verdict.as_dict()
     if args.json:
@@ -179,6 +187,10 @@ def _run_eval(args) -> int:
 
 
 def run(args) -> int:
+    from cpt_bringup.cli._common import output_file
+
+    if args.mask:
+        args.mask = output_file("--mask", args.mask, (".png",))
     if args.eval:
         return _run_eval(args)
     if not args.input:

@@ -26,7 +26,24 @@ PAPER_TABLE_I = {
 }
 
 CSV_FIELDS = ["index", "seed", "outcome", "declared_x", "declared_y", "error_m", "dx_m", "dy_m",
-              "downflow_m", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "verified", "collisions", "wall_s"]
+              "downflow_m", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "verified", "collisions", "wall_s",
+              "active_ticks"]
+
+
+def to_row(result: dict) -> dict:
+    """A mission dict as missions.csv columns: the declared point split in x/y, the control ticks
+    per behavior as ``name:ticks`` words (``find_plume:812 maintain_plume:301``)."""
+    row = dict(result)
+    d = result.get("declared")
+    row["declared_x"], row["declared_y"] = (d if d else (None, None))
+    ticks = result.get("active_ticks")
+    row["active_ticks"] = " ".join(f"{k}:{v}" for k, v in ticks.items()) if ticks else None
+    return row
+
+
+def ticks_from_text(text: str) -> dict[str, int]:
+    """The ``active_ticks`` column back to a dict (the inverse of ``to_row``)."""
+    return {k: int(v) for k, v in (w.rsplit(":", 1) for w in text.split())}
 
 
 def mission_seeds(seed: int, runs: int) -> list[int]:
@@ -51,7 +68,7 @@ def _mean(xs: list[float]) -> float | None:
 
 
 def summarise(results: list[dict], wall_s: float) -> dict:
-    """summary.json: the fixed keys of DESIGN.md plus detail keys.
+    """summary.json: the fixed keys (README "Commands") plus detail keys.
 
     Error statistics and the within-* counts are over successful missions, as in Table I
     ("86 of 980"); dx/dy are declared minus true source (map frame); ``mean_downflow_m`` is the
@@ -79,8 +96,19 @@ def summarise(results: list[dict], wall_s: float) -> dict:
         "mean_error_declared_m": _mean([r["error_m"] for r in results if r["declared"] is not None]),
         "collisions": sum(int(r.get("collisions") or 0) for r in results),
         "verified": sum(r.get("verified") is True for r in results),
+        # the share of all control ticks each behavior was in control (the arbiter's choice)
+        "active_share": _shares([r.get("active_ticks") or {} for r in results]),
         "wall_s": wall_s,
     }
+
+
+def _shares(ticks: list[dict[str, int]]) -> dict[str, float]:
+    total: dict[str, int] = {}
+    for t in ticks:
+        for k, v in t.items():
+            total[k] = total.get(k, 0) + v
+    n = sum(total.values())
+    return {k: v / n for k, v in sorted(total.items())} if n else {}
 
 
 def _fmt(x, spec=".2f"):
@@ -118,17 +146,23 @@ def table_one(s: dict, title: str = "") -> str:
 
 
 class Progress:
-    """A one-line progress bar with ETA on stderr (redrawn in place on a terminal)."""
+    """A one-line progress bar with ETA on stderr (redrawn in place on a terminal).
 
-    def __init__(self, total: int, stream=sys.stderr):
-        self.total, self.stream, self.t0, self.done = total, stream, time.monotonic(), 0
+    ``done`` missions were finished before (a resumed run): the ETA is from this run's pace only.
+    """
+
+    def __init__(self, total: int, stream=None, done: int = 0):
+        stream = sys.stderr if stream is None else stream  # the stderr of now, not of import time
+        self.total, self.stream, self.t0, self.done = total, stream, time.monotonic(), done
+        self.start = done
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self._last_pct = -1
 
-    def update(self, outcome: str) -> None:
-        self.done += 1
+    def update(self, outcome: str, n: int = 1) -> None:
+        """``n`` more missions finished (a Dask task brings several), the last one's outcome."""
+        self.done += n
         el = time.monotonic() - self.t0
-        eta = el / self.done * (self.total - self.done)
+        eta = el / max(1, self.done - self.start) * (self.total - self.done)
         pct = int(100 * self.done / self.total)
         if not self.tty and pct // 10 == self._last_pct // 10 and self.done != self.total:
             return
@@ -152,13 +186,16 @@ def _worker(job: tuple[dict, int, int]) -> dict:
     return result
 
 
-def run_batch(scenario: dict, seeds: list[int], workers: int, on_result: Callable[[dict], None] | None = None
-              ) -> tuple[list[dict], bool]:
+def run_batch(scenario: dict, seeds: list[int], workers: int, on_result: Callable[[dict], None] | None = None,
+              indices: list[int] | None = None) -> tuple[list[dict], bool]:
     """Run missions in ``workers`` processes; return (finished results by index, interrupted?).
 
-    Ctrl-C stops the pool and returns what finished, so partial batches are still written.
+    ``indices``: the missions' indices in the batch (default 0, 1, ...; a resumed batch runs only
+    the missing ones). ``on_result`` sees each mission as it finishes (``cpt montecarlo`` stores it
+    then). Ctrl-C stops the pool and returns what finished, so partial batches are still written.
     """
-    jobs = [(scenario, i, s) for i, s in enumerate(seeds)]
+    jobs = [(scenario, i, s) for i, s in zip(indices if indices is not None else range(len(seeds)), seeds,
+                                             strict=True)]
     results: list[dict] = []
     interrupted = False
     if workers <= 1:
@@ -202,10 +239,7 @@ def write_outputs(out: Path, scenario: dict, results: list[dict], summary: dict,
         w = csv.DictWriter(f, fieldnames=CSV_FIELDS, extrasaction="ignore")
         w.writeheader()
         for r in results:
-            row = dict(r)
-            d = r.get("declared")
-            row["declared_x"], row["declared_y"] = (d if d else (None, None))
-            w.writerow(row)
+            w.writerow(to_row(r))
     (out / "table1.txt").write_text(table + "\n")
     (out / "scenario.json").write_text(json.dumps(scenario, indent=2) + "\n")
     return [out / "summary.json", out / "missions.csv", out / "table1.txt", *plot_batch(out, scenario, results)]

@@ -4,62 +4,63 @@ A scenario is a nested dict loaded from YAML. Every key a user may give exists i
 ``scenarios/paper.yaml`` (with its provenance in a comment there); a file gives any subset and
 is merged over it, then each ``--set a.b=v`` overrides one key. Validation names the nearest
 valid key for a typo and says what is allowed for a bad value, in one line (``ScenarioError``).
+
+The checks are not kept here: a value is checked against the core dataclass field it lands in
+(``cpt_bringup.core.params.targets``; bounds, units and choices are that field's metadata,
+``cpt_ros.fields``), then the merged scenario builds every core's params, so cross-field checks
+(min < max, p_false < p_detect, ...) run too. The message is ``"{scenario key}: {body}"`` with the
+body a node started with ``-p`` shows for the same value under its parameter name.
+
+Hostile input costs one line too: a scenario file must be a regular file of at most
+``MAX_YAML_BYTES``, YAML nesting is limited to ``MAX_DEPTH`` levels and the document, aliases
+expanded, to ``MAX_NODES`` nodes (a "billion laughs" file is refused before it is built), and every
+message is cut to ``MAX_MESSAGE`` characters.
 """
 
 from __future__ import annotations
 
 import copy
 import difflib
-import math
+import functools
+import os
+import re
+import stat
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from cpt_bringup.core import params as P
+from cpt_ros.fields import FieldError, validate_value
+
+#: limits of a scenario document (file, ``--set`` value or a bag's ``cpt_scenario`` metadata)
+MAX_YAML_BYTES = 1 << 20
+MAX_DEPTH = 32
+MAX_NODES = 100_000
+MAX_MESSAGE = 300
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
+
+
+def _one_line(msg: str, limit: int = MAX_MESSAGE) -> str:
+    """The first line, at most ``limit`` characters (its start and its end, where the reason is)."""
+    text = " ".join(str(msg).split())
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit - 80]} ... {text[-75:]}"
+
+
+def brief(value: Any, limit: int = 60) -> str:
+    """A value as a message shows it, never longer than ``limit`` characters."""
+    text = repr(value)  # bounded: a document has at most MAX_NODES values
+    return text if len(text) <= limit else text[:limit - 5] + " ..."
+
 
 class ScenarioError(ValueError):
     """An invalid scenario, file or override; the message is one line meant for the user."""
 
-
-# Constraints beyond "same type as in the paper scenario". Keys are dotted paths.
-# (lo, hi): inclusive numeric range (None = unbounded); a tuple of strings: allowed choices.
-RANGES: dict[str, tuple] = {
-    "t_max": (1.0, 1e6),
-    "flow.K": (0.0, 100.0),
-    "flow.grid_spacing": (0.5, 50.0),
-    "flow.meander": ("large", "small", "none"),
-    "flow.update_period": (0.01, 1.0),
-    "plume.release_rate": (0.0, 1000.0),
-    "plume.sigma": (0.0, 20.0),
-    "plume.r0_sq": (1e-9, 100.0),
-    "plume.gamma": (0.0, 10.0),
-    "plume.q": (0.0, None),
-    "plume.spin_up_s": (0.0, 10000.0),
-    "vehicle.speed_mode": ("ground", "water"),
-    "vehicle.max_speed": (0.01, 20.0),
-    "vehicle.max_turn_rate": (0.01, 100.0),
-    "sensors.fluorometer.rate": (0.1, 1000.0),
-    "sensors.fluorometer.noise_std": (0.0, None),
-    "sensors.current.rate": (0.1, 1000.0),
-    "sensors.current.noise_std": (0.0, 10.0),
-    "sensors.nav.rate": (0.1, 1000.0),
-    "sensors.nav.noise_std": (0.0, 10.0),
-    "declare.method": ("siz_t", "joe2005", "refined"),
-    "declare.eps_t": (0.01, 1000.0),
-    "declare.n_dec": (1, 1000),
-    "declare.refined_n_dec": (1, 1000),
-    "declare.refined_max_outliers": (0, 999),
-    "declare.refined_max_long_contacts": (0, 1000),
-    "declare.refined_long_contact_s": (0.0, 1e6),
-    "declare.refined_max_span_s": (0.0, 1e6),
-    "declare.refined_fallback_after_s": (0.0, 1e6),
-    "declare.refined_fallback_min_lcdps": (1, 1000),
-    "declare.refined_fallback_radius": (0.0, 1000.0),
-    "mission.control_period": (0.01, 10.0),
-    "mission.success_radius": (0.0, 1000.0),
-    "mission.home_radius": (0.01, 100.0),
-}
+    def __init__(self, message: str):
+        super().__init__(_one_line(message))
 
 
 def builtin_names() -> list[str]:
@@ -67,13 +68,73 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
 
 
+class _TooLarge(yaml.YAMLError):
+    """A document nested deeper or (aliases expanded) larger than a scenario can be."""
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 safe loading, plus ``1e3``-style numbers (no dot or no exponent sign) as floats, as
+    YAML 1.2 and users read them (YAML 1.1 takes ``1e3`` for a string); nesting and size, with
+    every alias counted at the size of what it repeats, limited while the document is composed."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._nodes = 0
+        self._sizes: dict[int, int] = {}
+        self._open: set[str] = set()  # anchors whose node is being composed
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            if self.peek_event().anchor in self._open:
+                raise _TooLarge("an alias inside the node it repeats (a recursive value)")
+            node = super().compose_node(parent, index)
+            self._count(self._sizes.get(id(node), 1))
+            return node
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            raise _TooLarge(f"nested deeper than {MAX_DEPTH} levels")
+        anchor = self.peek_event().anchor
+        if anchor is not None:
+            self._open.add(anchor)
+        before = self._nodes
+        node = super().compose_node(parent, index)
+        self._open.discard(anchor)
+        self._depth -= 1
+        self._count(1)
+        self._sizes[id(node)] = self._nodes - before
+        return node
+
+    def _count(self, n: int) -> None:
+        self._nodes += n
+        if self._nodes > MAX_NODES:
+            raise _TooLarge(f"more than {MAX_NODES} values with its aliases expanded")
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def _load(text: str):
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+
+
 def _read_yaml(text: str, origin: str) -> dict:
+    if len(text) > MAX_YAML_BYTES:
+        raise ScenarioError(f"{origin}: {len(text)} characters; a scenario has at most {MAX_YAML_BYTES}")
     try:
-        data = yaml.safe_load(text)
+        data = _load(text)
+    except _TooLarge as exc:
+        raise ScenarioError(f"{origin}: refused, {exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise ScenarioError(f"{origin}:{where} is not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    except RecursionError:
+        raise ScenarioError(f"{origin}: refused, nested too deeply") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
@@ -81,9 +142,34 @@ def _read_yaml(text: str, origin: str) -> dict:
     return data
 
 
-def _builtin(name: str) -> dict:
+def _read_file(path: Path) -> str:
+    """A scenario file's text: a regular file (a FIFO or a device is refused without blocking on
+    it) of at most MAX_YAML_BYTES."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise ScenarioError(f"scenario {path} is not a regular file")
+        data = f.read(MAX_YAML_BYTES + 1)
+    if len(data) > MAX_YAML_BYTES:
+        raise ScenarioError(f"scenario file {path} is larger than {MAX_YAML_BYTES} bytes")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"cannot read scenario file {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
+@functools.lru_cache(maxsize=32)
+def _builtin_parsed(name: str) -> dict:
     path = resources.files("cpt_bringup") / "scenarios" / f"{name}.yaml"
     return _read_yaml(path.read_text(), f"scenario {name!r}")
+
+
+def _builtin(name: str) -> dict:
+    """A built-in scenario's dict (a fresh copy: callers change it); parsed once per process."""
+    return copy.deepcopy(_builtin_parsed(name))
 
 
 def _paths(d: dict, prefix: str = "") -> list[str]:
@@ -96,89 +182,37 @@ def _paths(d: dict, prefix: str = "") -> list[str]:
     return out
 
 
-def _type_name(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true/false"
-    if isinstance(v, int | float):
-        return "a number"
-    if isinstance(v, str):
-        return "a string"
-    if isinstance(v, list):
-        return f"a list of {len(v)} numbers" if v and all(isinstance(x, int | float) for x in v) else "a list"
-    if v is None:
-        return "null"
-    return type(v).__name__
-
-
-# Keys whose value may be null or a free-form list (their default says nothing of their type).
-FREE_FORM = {"obstacles"}
-
-
 def _check_value(path: str, value: Any, default: Any) -> Any:
-    """Coerce/validate one value against the paper default's type and RANGES; return the value."""
-    if path.split(".")[0] in FREE_FORM:
+    """Check one value against the field it lands in (P.spec_of); return it coerced.
+
+    Sequences stay lists in the scenario dict (as YAML gives them); numbers become the field's
+    int or float.
+    """
+    if path.split(".")[0] in P.FREE_FORM:
         return value
-    if default is None:
-        # optional numbers: null (= derive it) or a finite number
-        if value is None:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise ScenarioError(f"{path}: expected null or a finite number, got {value!r}")
-        return float(value)
     if isinstance(default, dict):
         if not isinstance(value, dict):
-            raise ScenarioError(f"{path}: expected a mapping with keys {sorted(default)}, got {value!r}")
+            raise ScenarioError(f"{path}: expected a mapping with keys {sorted(default)}, got {brief(value)}")
         return value
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{path}: expected true/false, got {value!r}")
-    elif isinstance(default, int | float):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ScenarioError(f"{path}: expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ScenarioError(f"{path}: expected a finite number, got {value!r}")
-        if isinstance(default, int) and not isinstance(value, int):
-            if float(value).is_integer():
-                value = int(value)
-            else:
-                raise ScenarioError(f"{path}: expected an integer, got {value!r}")
-        elif isinstance(default, float):
-            value = float(value)
-    elif isinstance(default, str):
-        if not isinstance(value, str):
-            raise ScenarioError(f"{path}: expected a string, got {value!r}")
-    elif isinstance(default, list):
-        numeric = all(isinstance(x, int | float) and not isinstance(x, bool) for x in default)
-        if not isinstance(value, list) or (numeric and len(value) != len(default)):
-            raise ScenarioError(f"{path}: expected {_type_name(default)}, got {value!r}")
-        if numeric:
-            for x in value:
-                if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-                    raise ScenarioError(f"{path}: expected {_type_name(default)} (finite), got {value!r}")
-            value = [float(x) for x in value]
-    rule = RANGES.get(path)
-    if rule and isinstance(rule[0], str):
-        if value not in rule:
-            raise ScenarioError(f"{path}: {value!r} is not one of {', '.join(rule)}")
-    elif rule:
-        lo, hi = rule
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise ScenarioError(
-                f"{path}: {value!r} is out of range; allowed {lo if lo is not None else '-inf'}"
-                f" .. {hi if hi is not None else 'inf'}"
-            )
-    return value
+    fs = P.spec_of(path)
+    if fs is None:  # a schema key no field takes: a bug in the mapping (a test covers every key)
+        raise ScenarioError(f"{path}: no parameter takes this key (cpt_bringup.core.params.targets)")
+    try:
+        v = validate_value(path, value, fs)
+    except FieldError as exc:
+        raise ScenarioError(str(exc)) from None
+    return list(v) if isinstance(v, tuple) else v
 
 
 def _merge(base: dict, over: dict, schema: dict, prefix: str, valid: list[str]) -> None:
     for k, v in over.items():
         path = f"{prefix}{k}"
         if not isinstance(k, str) or k not in schema:
-            near = difflib.get_close_matches(path, valid, n=1, cutoff=0.5)
+            near = difflib.get_close_matches(path, valid, n=1, cutoff=0.5) if len(path) < 200 else []
             hint = f"; did you mean {near[0]!r}?" if near else ""
-            raise ScenarioError(f"unknown scenario key {path!r}{hint}")
+            raise ScenarioError(f"unknown scenario key {brief(path, 80)}{hint}")
         default = schema[k]
-        if isinstance(default, dict) and k not in FREE_FORM:
+        if isinstance(default, dict) and k not in P.FREE_FORM:
             _check_value(path, v, default)
             _merge(base[k], v, default, path + ".", valid)
         else:
@@ -188,14 +222,18 @@ def _merge(base: dict, over: dict, schema: dict, prefix: str, valid: list[str]) 
 def parse_set(item: str) -> tuple[str, Any]:
     """Parse one ``a.b=value`` override; the value is YAML (numbers, true/false, [x, y], strings)."""
     if "=" not in item:
-        raise ScenarioError(f"--set {item!r}: expected key=value, e.g. declare.eps_t=4")
+        raise ScenarioError(f"--set {brief(item)}: expected key=value, e.g. declare.eps_t=4")
     key, _, text = item.partition("=")
     key = key.strip()
     if not key:
-        raise ScenarioError(f"--set {item!r}: empty key")
+        raise ScenarioError(f"--set {brief(item)}: empty key")
+    if len(item) > MAX_YAML_BYTES:
+        raise ScenarioError(f"--set {brief(key)}: the value has {len(text)} characters; at most {MAX_YAML_BYTES}")
     try:
-        value = yaml.safe_load(text) if text.strip() else ""
-    except yaml.YAMLError:
+        value = _load(text) if text.strip() else ""
+    except _TooLarge as exc:
+        raise ScenarioError(f"--set {brief(key)}: refused, {exc}") from None
+    except (yaml.YAMLError, RecursionError):
         value = text
     if isinstance(value, str):
         # YAML 1.1 reads "1e6" as a string; users mean the number
@@ -222,10 +260,7 @@ def load_scenario(name_or_file: str | None = None, sets: list[str] | None = None
     ``name`` is the built-in scenario's name (``scenario["name"]``); built-ins other than
     `paper` are themselves overlays on `paper`.
     """
-    schema = _builtin("paper")
-    valid = _paths(schema)
-    scenario = copy.deepcopy(schema)
-    name = "paper"
+    overlay, name = None, "paper"
     if name_or_file and name_or_file != "paper":
         if name_or_file in builtin_names():
             overlay, name = _builtin(name_or_file), name_or_file
@@ -233,13 +268,27 @@ def load_scenario(name_or_file: str | None = None, sets: list[str] | None = None
             path = Path(name_or_file)
             if not path.exists():
                 raise ScenarioError(
-                    f"scenario {name_or_file!r} is neither a built-in ({', '.join(builtin_names())}) nor a file"
+                    f"scenario {brief(name_or_file, 120)} is neither a built-in ({', '.join(builtin_names())}) nor a file"
                 )
-            try:
-                text = path.read_text()
-            except (OSError, UnicodeDecodeError) as exc:
-                raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
-            overlay, name = _read_yaml(text, str(path)), path.stem
+            overlay, name = _read_yaml(_read_file(path), str(path)), path.stem
+    return _compose(overlay, name, sets)
+
+
+def load_scenario_text(text: str, origin: str, sets: list[str] | None = None, default_name: str = "scenario") -> dict:
+    """A scenario given as YAML text (a bag's ``cpt_scenario`` metadata), validated as a file is.
+
+    Its ``name`` is kept when it is a short plain name (letters, digits, ``_.-``), else ``default_name``.
+    """
+    overlay = _read_yaml(text, origin)
+    name = overlay.get("name")
+    return _compose(overlay, name if isinstance(name, str) and _NAME.fullmatch(name) else default_name, sets)
+
+
+def _compose(overlay: dict | None, name: str, sets: list[str] | None) -> dict:
+    schema = _builtin("paper")
+    valid = _paths(schema)
+    scenario = copy.deepcopy(schema)
+    if overlay is not None:
         overlay.pop("name", None)
         _merge(scenario, overlay, schema, "", valid)
     for item in sets or []:
@@ -255,22 +304,30 @@ def _inside(area: dict, p: list[float]) -> bool:
 
 
 def _check_consistency(s: dict) -> None:
+    """Cross-key checks: every core's params build from the scenario; home inside the area; obstacles."""
+    try:
+        P.build_all(s)
+    except FieldError as exc:
+        key = P.scenario_key(exc.owner, exc.name, _paths(s))
+        raise ScenarioError(f"{key}: {exc.body}" if key else str(exc).splitlines()[0]) from None
+    except ValueError as exc:
+        raise ScenarioError(str(exc).splitlines()[0]) from None
     area = s["area"]
-    for axis in ("x", "y"):
-        lo, hi = area[axis]
-        if not lo < hi:
-            raise ScenarioError(f"area.{axis}: expected [min, max] with min < max, got {area[axis]}")
+    if not _inside(area, s["home"]):
+        raise ScenarioError(f"home: {s['home']} lies outside the area x={area['x']}, y={area['y']}")
     if not isinstance(s["obstacles"], list):
         raise ScenarioError(f"obstacles: expected a list (see the obstacles scenario), got {s['obstacles']!r}")
     try:
-        from cpt_sim.core.obstacles import parse_obstacles
-
-        parse_obstacles(s["obstacles"])
+        obs = P.obstacles(s)
     except ValueError as exc:
         raise ScenarioError(str(exc).splitlines()[0]) from None
-    for key in ("source", "home"):
-        if not _inside(area, s[key]):
-            raise ScenarioError(f"{key}: {s[key]} lies outside the area x={area['x']}, y={area['y']}")
+    except TypeError as exc:  # keys of mixed types in an item, and the like
+        raise ScenarioError(f"obstacles: not a list of obstacle mappings ({exc})") from None
+    from cpt_sim.core.obstacles import contains
+
+    for rock in obs.rocks:
+        if bool(contains(rock.shape, s["home"][0], s["home"][1])):
+            raise ScenarioError(f"obstacles: a rock covers home {s['home']}; the vehicle would start inside it")
 
 
 def get(scenario: dict, path: str) -> Any:

@@ -16,8 +16,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from cpt_bringup.bag.recorder import Recorder
+from cpt_bringup.bag.recorder import DEPTH, Recorder
 from cpt_bringup.bag.writer import SCENARIO_METADATA, BagWriter
+from cpt_ros import discovery
 
 
 class RecorderNode(Node):
@@ -35,7 +36,8 @@ class RecorderNode(Node):
                                "s of log (and wall) time after which the open chunk is closed: the crash-loss bound.")
         chunk_size = param("chunk_size", 1 << 20, "Bytes of uncompressed records after which a chunk is closed.")
         compression = param("compression", "zstd", "Chunk compression: zstd | lz4 | none.")
-        depth = param("depth", 100, "Subscription history depth (messages).")
+        depth = param("depth", DEPTH, "Subscription history depth (messages): how far the recorder, at a low CPU "
+                      "priority, may lag a stream without losing a message (the simulator keeps as many).")
         scenario_yaml = param("scenario_yaml", "", "Scenario YAML stored as MCAP metadata 'cpt_scenario'.")
         scenario_file = param("scenario_file", "", "Scenario name or file stored as 'cpt_scenario' (if no scenario_yaml).")
         if scenario_file and not scenario_yaml:
@@ -75,8 +77,10 @@ def _raise_stop(signum, frame):
     raise _Stop
 
 
-def spin_until_signal(node: Node, duration: float | None = None) -> None:
-    """Spin until SIGINT/SIGTERM (or ``duration`` s of wall time), leaving the node to close cleanly."""
+def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -> None:
+    """Spin until SIGINT/SIGTERM (or ``duration`` s of wall time), leaving the node to close cleanly.
+
+    ``on_spin(elapsed_s)`` is called after every spin (a progress report)."""
     import time
 
     from rclpy.executors import SingleThreadedExecutor
@@ -84,10 +88,16 @@ def spin_until_signal(node: Node, duration: float | None = None) -> None:
     old = {s: signal.signal(s, _raise_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    t_end = None if duration is None else time.monotonic() + duration
+    t0 = time.monotonic()
+    t_end = None if duration is None else t0 + duration
     try:
+        # cpt launch starts its nodes with both blocked (cpt_bringup.procs.popen_node): one pending
+        # since start-up lands here, where it closes the bag cleanly
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
         while rclpy.ok(context=node.context) and (t_end is None or time.monotonic() < t_end):
             executor.spin_once(timeout_sec=0.1)
+            if on_spin is not None:
+                on_spin(time.monotonic() - t0)
     except (_Stop, KeyboardInterrupt):
         pass
     finally:
@@ -97,7 +107,7 @@ def spin_until_signal(node: Node, duration: float | None = None) -> None:
 
 
 def main(args=None, parameter_overrides: list[Parameter] | None = None, duration: float | None = None) -> int:
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    discovery.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = RecorderNode(parameter_overrides=parameter_overrides or [])

@@ -16,6 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from cpt_bringup.core.msgtypes import get_message_class
+from cpt_ros import discovery
 
 
 class RelayNode(Node):
@@ -47,7 +48,7 @@ class RelayNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    discovery.init(args=args)
     node = None
     try:
         node = RelayNode()

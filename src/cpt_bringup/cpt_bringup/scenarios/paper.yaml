@@ -8,6 +8,7 @@ area: {x: [0.0, 100.0], y: [-50.0, 50.0]}   # paper: operation area [0,100] x [-
 source: [20.0, 0.0]     # paper: "true" source, used only for scoring and by the plume
 home: [80.0, -30.0]     # paper: vehicle home = start and end of every mission
 t_max: 1000.0           # paper: T_max, s; no declaration by then = "over time limit"
+strategy: paper         # paper: the subsumption stack of Li et al.; peers for `cpt benchmark`: surge_cast, surge_spiral, infotaxis, particle_filter (core/layers.py STRATEGIES)
 
 flow:
   mean: [2.0, 0.0]      # paper: mean fluid velocity 2 m/s, "from left to right" (+x), m/s
@@ -30,9 +31,27 @@ vehicle:
   max_turn_rate: 1.0    # chosen: rad/s (~57 deg/s), a small AUV's yaw rate; lets counter-turns complete within lambda
 
 sensors:
-  fluorometer: {rate: 1.2, noise_std: 0.0}   # chosen: 1.2 Hz, an in-situ fluorometer's ~1 Hz response (the paper notes the sample rate shapes detections); with it SIZ_T reproduces Table I (10 Hz detects nearly every filament: error ~1 m, T_D ~55 s); noise-free like the paper's binary detector
-  current: {rate: 10.0, noise_std: 0.1}      # paper: additive white Gaussian noise on the measured flow; std chosen 0.1 m/s (5 % of the mean)
-  nav: {rate: 10.0, noise_std: 0.0}          # chosen: ideal navigation (the paper assumes known positions)
+  # rate, noise_std: the simulator's sensors; rate is also the rate the nodes expect of a vehicle's
+  # sensor (its default max_age). msg_type, offset, gain: how the nodes read a vehicle's sensor in
+  # `cpt launch --no-sim` (README "On a real vehicle"; the simulator always speaks cpt's own types).
+  fluorometer:
+    rate: 1.2             # chosen: 1.2 Hz, an in-situ fluorometer's ~1 Hz response (the paper notes the sample rate shapes detections); with it SIZ_T reproduces Table I (10 Hz detects nearly every filament: error ~1 m, T_D ~55 s)
+    noise_std: 0.0        # chosen: noise-free like the paper's binary detector
+    msg_type: cpt_interfaces/Concentration  # chosen: cpt's own message (the simulator's); a vehicle may give std_msgs/Float32 etc.
+    offset: 0.0           # chosen: concentration = gain * (raw - offset); 0 = the reading is already in the threshold's unit (e.g. set the dark reading here)
+    gain: 1.0             # chosen: 1 = no scaling (raw units per threshold unit, e.g. ppb per volt)
+  current:
+    rate: 10.0            # chosen: the control rate, every tick sees a fresh sample
+    noise_std: 0.1        # paper: additive white Gaussian noise on the measured flow; std chosen 0.1 m/s (5 % of the mean)
+    msg_type: geometry_msgs/TwistStamped  # chosen: the water velocity in map as a twist (the simulator's)
+  nav:
+    rate: 10.0            # chosen: the control rate
+    noise_std: 0.0        # chosen: ideal navigation (the paper assumes known positions)
+    msg_type: nav_msgs/Odometry  # chosen: REP-105 odometry map -> base_link (the simulator's)
+  max_age:                # s a node's latest sample may be old before its tick is stale (free-running: a vehicle, --realtime)
+    odom: null            # chosen: null = 2.5 periods of sensors.nav.rate + 0.5 s latency allowance (10 Hz: 0.75 s)
+    current: null         # chosen: null = 2.5 periods of sensors.current.rate + 0.5 s (a 1 Hz meter 0.3 s late: 3.0 s, never stale)
+    fluorometer: null     # chosen: null = 2.5 periods of sensors.fluorometer.rate + 0.5 s (1.2 Hz: 2.58 s)
   sonar: {angle_min: -1.5708, angle_max: 1.5708, angle_increment: 0.05236, range_min: 0.5, range_max: 30.0}  # chosen: forward-looking +-90 deg in 3 deg beams out to 30 m (hard obstacles only)
 
 behaviors:                # angles in rad (REP-103), speeds m/s over ground, times s
@@ -59,7 +78,7 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     flow_tau: 2.0         # chosen: as find_plume
   plume_map:              # Construct-Plume-Map (Farrell, Pang & Li 2003 HMM); off in the paper's evaluation
     enabled: false        # paper: "the current test runs ... evaluate Find-Plume", so a failed Reacquire reverts to Find-Plume
-    cell: 2.5             # chosen: 40 x 40 cells over the area, ~300 us per update
+    cell: 2.5             # chosen: 40 x 40 cells over the area, ~80 us per update (cpt bench plume_map_tick_us)
     spread: 1.0           # chosen: odor spread (diffusion) of the transitions, m^2/s
     p_detect: 0.1         # chosen: P(detection | odor in the vehicle's cell) per 0.1 s tick: intermittent plume
     p_false: 0.002        # chosen: P(detection | no odor): a rare false alarm
@@ -94,10 +113,62 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     soft_memory: 300.0    # chosen: s a disc is kept; a guess from one stuck point must not wall off water the plume leads into for the whole mission
     max_soft: 16          # chosen: discs kept at most (oldest dropped)
     track_memory: 60.0    # chosen: s of own track kept to find the way back out
+  surge_cast:             # peer: surge up-flow, cast across with growing width (Kennedy & Marsh 1974; Li, Farrell & Carde 2001); LCDPs -> Declare-Source
+    surge_speed: 2.0      # chosen: as tracing (maintain_plume.speed)
+    search_speed: 2.0     # chosen: as the cloverleaf (reacquire_plume.speed)
+    max_duration: 60.0    # chosen: the cast is abandoned after 60 s, as the cloverleaf
+    flow_tau: 2.0         # chosen: as find_plume
+    cast_width: 2.0       # chosen: m, half-width of the first leg, about the plume's half-width 5 m down-flow of the source
+    cast_growth: 2.0      # chosen: m, each leg 2 m wider than the last (the moth's casts of increasing amplitude)
+    cast_max_width: 12.0  # chosen: m, widest leg: six legs, ~40 s at 2 m/s, within the cloverleaf's 60 s
+    cast_drift: 1.0       # chosen: m down-flow per leg: a lost moth drifts downwind; back over the last hit after 4 legs
+    accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its half-width (as the cloverleaf's 1 m waypoint radius)
+  surge_spiral:           # peer: surge up-flow, Archimedean spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge); LCDPs -> Declare-Source
+    surge_speed: 2.0      # chosen: as tracing
+    search_speed: 2.0     # chosen: as the cloverleaf
+    max_duration: 60.0    # chosen: as the cloverleaf
+    flow_tau: 2.0         # chosen: as find_plume
+    spiral_gap: 4.0       # chosen: m between turns, twice the plume's width near the source, about the turn diameter at 2 m/s
+    spiral_max_radius: 12.0  # chosen: m, three turns, ~57 s of path at 2 m/s, as long as the cloverleaf
+    lookahead: 2.0        # chosen: m, pursuit distance along the spiral (the turn radius at 2 m/s)
+  infotaxis:              # peer: Vergassola, Villermaux & Shraiman 2007 (Nature 445); declares itself, then goes home
+    cell: 2.5             # chosen: m, posterior grid 40 x 40 (the plume map's), finer than the model's ~3 m width scale
+    step: 2.0             # ref: one move to a neighbouring point per observation (Vergassola), 2 m = one 1.2 Hz sample at 2 m/s
+    margin: 2.0           # chosen: m, candidates this close to the area's edge are not taken
+    speed: 2.0            # chosen: as tracing
+    flow_tau: 30.0        # chosen: s, the model's mean flow: low-pass over about one large-meander period (~31 s)
+    declare_mass: 0.8     # chosen: declare when 80 % of the posterior lies within declare_radius of its most likely cell (32 missions, batch seed 99: 0.6 -> 11, 0.8 -> 15 successes)
+    declare_radius: 3.0   # chosen: m, the most likely cell and its 4 neighbours
+    declare_samples: 20   # chosen: ...for 20 samples in a row (~18 s, half a meander period) with the vehicle there: a burst of hits far down-flow peaks the posterior only briefly
+    rate: 0.586           # ref+fit: Vergassola's emission rate R (1/s), maximum-likelihood fit to this plume's 1.2 Hz hit map with a = 1 m (scripts/peer_encounter_fit.py)
+    diffusivity: 3.13     # ref+fit: Vergassola's D (m^2/s), same fit (width scale lambda = 2D/V = 3.1 m at 2 m/s)
+    lifetime: 1.0e+6      # ref+fit: Vergassola's tau (s); the fit runs to infinity (the area bounds the plume)
+    searcher_size: 1.0    # chosen: Vergassola's searcher size a (m); the fit cannot tell 0.1 from 1 m, and 1 m keeps hits from being explained by a source under the vehicle
+    p_false: 0.001        # chosen: false-alarm floor per sample: one unexplained hit must not zero the posterior
+  particle_filter:        # peer: Li, Meng, Wang & Zeng 2011 (Auton. Robots 30) particle filter; declares itself, then goes home
+    n_particles: 2000     # chosen: source hypotheses, ~1 per m^2 once the cloud is 40 x 40 m
+    seed: 0               # chosen: the filter's own generator seed (resampling, jitter), the same in runner and node
+    resample_ess: 0.5     # ref: resample when the effective sample size falls below N/2 (the usual rule)
+    jitter: 0.5           # chosen: m, regularisation noise after resampling, a fifth of the plume's width scale
+    flow_tau: 30.0        # chosen: as infotaxis
+    speed: 2.0            # chosen: as tracing
+    lost_s: 60.0          # chosen: s without a detection before Find-Plume sweeps again (as the cloverleaf's 60 s)
+    declare_spread: 1.5   # chosen: m, declare when the cloud's largest standard deviation is at most 1.5 m
+    min_detections: 5     # chosen: detections before a declaration may happen
+    rate: 0.586           # ref+fit: as infotaxis (the same fitted encounter model)
+    diffusivity: 3.13     # ref+fit: as infotaxis
+    lifetime: 1.0e+6      # ref+fit: as infotaxis
+    searcher_size: 1.0    # chosen: as infotaxis
+    p_false: 0.001        # chosen: as infotaxis
   declare_source:
     declared_radius: 1.0  # chosen: the declared point counts as visited within 1 m (mission.visit_declared), inside the camera's ~2 m footprint
     speed: 3.0            # chosen: transit home without sensing needs, faster than tracing
     dwell_s: 3.0          # chosen: hold 3 s over the declared point when visiting it (the camera fires after 1 s)
+  geofence:               # the operating area (area.x, area.y) as the top layer: turn back outside it, abort when carried out
+    enabled: null         # chosen: null = on for a vehicle (cpt launch --no-sim), off in simulation: the paper's evaluation has none, and 6 of 300 paper missions trace the plume past the area's edge (up to 22 m), so on it would move Table I
+    margin: 10.0          # chosen: m, the fence lies 10 m outside the area: the lower layers' edge turns (Find-Plume reverses 6 m inside) never reach it; back inside the area it hands back
+    speed: 2.0            # chosen: m/s over ground back towards the area, as tracing
+    abort_after: 60.0     # chosen: s beyond the fence in one stretch, then abort (a vehicle that can make way is back within ~5 s)
 
 obstacles: []           # paper: open water; see the `obstacles` scenario for the schema (rocks, kelp)
 
@@ -131,6 +202,7 @@ mission:
   control_period: 0.1   # chosen: behaviors and arbiter run at 10 Hz, the sensor rate
   success_radius: 10.0  # paper: success = declared within 10 m of the true source; also the T_D start radius
   home_radius: 2.0      # chosen: mission complete within 2 m of home, m
+  command_timeout: 0.5  # chosen: s of ROS time a layer's command counts at the arbiter (5 control periods; 1 m at 2 m/s); a vehicle simulator's clock at R x real time multiplies the nodes' scheduling jitter by R: raise it with R
   visit_declared: false # paper: the vehicle returns home directly after declaring; true: visit the declared point and verify it with the camera (Sec. V)
 
 camera:                 # Source-Verification camera (used when mission.visit_declared is true)

@@ -18,12 +18,10 @@ def make_declarator(method: str | None = None, params: DeclareParams | None = No
     """Build the declarator ``method`` ("siz_t" | "joe2005" | "refined") with ``params``.
 
     ``method`` defaults to ``params.method``; the declarator's params carry the method actually used.
-    Raises ValueError naming the valid methods for an unknown one.
+    An unknown one raises ValueError (FieldError) ``"method: 'x' is not one of siz_t, joe2005,
+    refined"``, the wording of DeclareParams' own check.
     """
     params = params or DeclareParams()
     method = params.method if method is None else method
-    try:
-        cls = METHODS[method]
-    except KeyError:
-        raise ValueError(f"unknown declare method {method!r}; valid: {', '.join(sorted(METHODS))}") from None
-    return cls(replace(params, method=method))
+    params = replace(params, method=method)  # DeclareParams checks the name against METHODS
+    return METHODS[params.method](params)

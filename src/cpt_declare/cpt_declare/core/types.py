@@ -13,6 +13,8 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
+from cpt_ros.fields import FieldError, check, spec
+
 __all__ = ["Declaration", "DeclareParams", "Declarator", "LcdpRecord", "Zone", "as_record"]
 
 
@@ -22,7 +24,8 @@ class DeclareParams:
 
     Attributes
     ----------
-    method : "siz_t" (paper, Eqs. 1–3) | "joe2005" (Farrell, Pang & Li 2005) | "refined" (cpt).
+    method : "siz_t" (paper, Eqs. 1–3) | "joe2005" (Farrell, Pang & Li 2005) | "refined" (cpt): a
+        key of the declarator registry ``cpt_declare.core.methods.METHODS``.
     eps_t : ε_T, m, the SIZ_T diameter threshold (Eq. 3). Paper: 6.0.
     n_dec : N_dec, the number of most recent LCDPs in SIZ_T (Eqs. 1–2). Paper: 6.
     flow_heading : rad, ENU direction the mean flow goes to, used only when no LCDP carries a flow
@@ -32,30 +35,45 @@ class DeclareParams:
     refined_* : see ``refined.py`` for what each does and why its default.
     """
 
-    method: str = "siz_t"
-    eps_t: float = 6.0
-    n_dec: int = 6
-    flow_heading: float | None = None
-    joe_count: int = 3
-    joe_spread: float = 4.0
-    refined_eps: float | None = None
-    refined_n_dec: int = 7
-    refined_inlier_radius: float = 5.0
-    refined_max_outliers: int = 2
-    refined_long_contact_s: float = 1.0
-    refined_max_long_contacts: int = 1
-    refined_max_span_s: float = 120.0
-    refined_n_stall: int = 3
-    refined_progress_tol: float = 3.0
-    refined_history_s: float = 120.0
-    refined_upflow_margin: float = 5.0
-    refined_cross_band: float = 10.0
-    refined_along_quantile: float = 0.9
-    refined_along_offset: float = 1.0
-    refined_fallback_after_s: float = 600.0
-    refined_fallback_min_lcdps: int = 5
-    refined_fallback_radius: float = 2.0
-    refined_flow_window: int = 0
+    method: str = spec("siz_t", choices=lambda: _method_names())
+    eps_t: float = spec(6.0, lo=0.01, hi=1000.0, unit="m")
+    n_dec: int = spec(6, lo=1, hi=1000)
+    flow_heading: float | None = spec(None, lo=-2.0 * math.pi, hi=2.0 * math.pi, unit="rad")
+    joe_count: int = spec(3, lo=1, hi=1000)
+    joe_spread: float = spec(4.0, lo=0.0, hi=1000.0, unit="m")
+    refined_eps: float | None = spec(None, lo=0.01, hi=1000.0, unit="m")
+    refined_n_dec: int = spec(7, lo=1, hi=1000)
+    refined_inlier_radius: float = spec(5.0, lo=0.0, hi=1000.0, unit="m")
+    refined_max_outliers: int = spec(2, lo=0, hi=999)
+    refined_long_contact_s: float = spec(1.0, lo=0.0, hi=1e6, unit="s")
+    refined_max_long_contacts: int = spec(1, lo=0, hi=1000)
+    refined_max_span_s: float = spec(120.0, lo=0.0, hi=1e6, unit="s")
+    refined_n_stall: int = spec(3, lo=1, hi=1000)
+    refined_progress_tol: float = spec(3.0, lo=0.0, hi=1000.0, unit="m")
+    refined_history_s: float = spec(120.0, lo=0.0, hi=1e6, unit="s")
+    refined_upflow_margin: float = spec(5.0, lo=0.0, hi=1000.0, unit="m")
+    refined_cross_band: float = spec(10.0, lo=0.0, hi=1000.0, unit="m")
+    refined_along_quantile: float = spec(0.9, lo=0.0, hi=1.0)
+    refined_along_offset: float = spec(1.0, lo=-100.0, hi=100.0, unit="m")
+    refined_fallback_after_s: float = spec(600.0, lo=0.0, hi=1e6, unit="s")
+    refined_fallback_min_lcdps: int = spec(5, lo=1, hi=1000)
+    refined_fallback_radius: float = spec(2.0, lo=0.0, hi=1000.0, unit="m")
+    refined_flow_window: int = spec(0, lo=0, hi=1_000_000)
+
+    def __post_init__(self):
+        check(self)
+        if self.refined_max_outliers >= self.refined_n_dec:
+            raise FieldError("refined_max_outliers", f"{self.refined_max_outliers} is not below refined_n_dec "
+                                                     f"({self.refined_n_dec}); allowed 0 .. refined_n_dec - 1",
+                             type(self))
+
+
+def _method_names() -> tuple[str, ...]:
+    """The declarator registry's names (``methods.METHODS``, the only list of methods), looked up on
+    use: methods.py imports this module, so it cannot be imported at its top."""
+    from .methods import METHODS
+
+    return tuple(METHODS)
 
 
 @dataclass(frozen=True)

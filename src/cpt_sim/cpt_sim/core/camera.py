@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from cpt_ros.fields import check, spec
+
 __all__ = [
     "CameraParams",
     "WaterParams",
@@ -52,18 +54,29 @@ __all__ = [
 class CameraParams:
     """Pinhole intrinsics (pixels) and mounting pose of the camera.
 
-    altitude: camera height above the seabed, m. tilt: forward pitch from nadir, rad (0 = straight down).
+    Attributes
+    ----------
+    fx, fy : focal lengths, px.
+    cx, cy : principal point, px.
+    width, height : image size, px (at most 8192: one frame is width x height x 3 bytes and more
+        in float32 working arrays).
+    altitude : camera height above the seabed, m.
+    tilt : forward pitch from nadir, rad (0 = straight down; below 90° so the seabed is in view).
+    max_range : m; rays that miss the seabed see only water beyond this.
     """
 
-    fx: float = 500.0
-    fy: float = 500.0
-    cx: float = 319.5
-    cy: float = 239.5
-    width: int = 640
-    height: int = 480
-    altitude: float = 3.0
-    tilt: float = 0.0
-    max_range: float = 40.0  # m; rays that miss the seabed see only water beyond this
+    fx: float = spec(500.0, lo=0.0, hi=1e5, strict=True, unit="px")
+    fy: float = spec(500.0, lo=0.0, hi=1e5, strict=True, unit="px")
+    cx: float = spec(319.5, lo=-1e5, hi=1e5, unit="px")
+    cy: float = spec(239.5, lo=-1e5, hi=1e5, unit="px")
+    width: int = spec(640, lo=1, hi=8192, unit="px")
+    height: int = spec(480, lo=1, hi=8192, unit="px")
+    altitude: float = spec(3.0, lo=0.0, hi=1000.0, strict=True, unit="m")
+    tilt: float = spec(0.0, lo=-1.5, hi=1.5, unit="rad")
+    max_range: float = spec(40.0, lo=0.0, hi=1e4, strict=True, unit="m")
+
+    def __post_init__(self):
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -80,16 +93,19 @@ class WaterParams:
     gain); shot: shot-noise variance per unit intensity.
     """
 
-    beta: tuple[float, float, float] = (0.42, 0.075, 0.055)
-    beta_turbid: tuple[float, float, float] = (0.22, 0.22, 0.24)
-    veil: tuple[float, float, float] = (0.06, 0.32, 0.40)
-    ambient: tuple[float, float, float] = (0.05, 0.30, 0.40)
-    lamp: float = 1.0
-    lamp_k: float = 4.0
-    exposure: float = 0.20
-    noise: float = 0.006
-    shot: float = 0.0015
-    blur_sigma: float = 0.7  # px; forward scatter / optics, grows with turbidity
+    beta: tuple[float, float, float] = spec((0.42, 0.075, 0.055), lo=0.0, hi=100.0, unit="1/m")
+    beta_turbid: tuple[float, float, float] = spec((0.22, 0.22, 0.24), lo=0.0, hi=100.0, unit="1/m")
+    veil: tuple[float, float, float] = spec((0.06, 0.32, 0.40), lo=0.0, hi=100.0)
+    ambient: tuple[float, float, float] = spec((0.05, 0.30, 0.40), lo=0.0, hi=100.0)
+    lamp: float = spec(1.0, lo=0.0, hi=1e4)
+    lamp_k: float = spec(4.0, lo=0.0, hi=1e3)
+    exposure: float = spec(0.20, lo=0.0, hi=1.0, strict=True)
+    noise: float = spec(0.006, lo=0.0, hi=1.0)
+    shot: float = spec(0.0015, lo=0.0, hi=1.0)
+    blur_sigma: float = spec(0.7, lo=0.0, hi=50.0, unit="px")  # forward scatter / optics, grows with turbidity
+
+    def __post_init__(self):
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -377,17 +393,20 @@ class CameraScene:
     clutter : other objects on the seabed (map frame).
     """
 
-    source_rgb: tuple[int, int, int] = DEFAULT_SOURCE_RGB
-    source_size: float = 0.25
-    source_shape: str = "disc"
-    source_visible: bool = True
-    dye_rgb: tuple[int, int, int] = DEFAULT_DYE_RGB
-    turbidity: float = 0.2
-    mount_forward: float = 0.0
-    mount_left: float = 0.0
-    seabed_seed: int = 0
+    source_rgb: tuple[int, int, int] = spec(DEFAULT_SOURCE_RGB, lo=0, hi=255, integer=True)
+    source_size: float = spec(0.25, lo=0.0, hi=100.0, strict=True, unit="m")
+    source_shape: str = spec("disc", choices=("disc", "square"))
+    source_visible: bool = spec(True)
+    dye_rgb: tuple[int, int, int] = spec(DEFAULT_DYE_RGB, lo=0, hi=255, integer=True)
+    turbidity: float = spec(0.2, lo=0.0, hi=10.0)
+    mount_forward: float = spec(0.0, lo=-100.0, hi=100.0, unit="m")
+    mount_left: float = spec(0.0, lo=-100.0, hi=100.0, unit="m")
+    seabed_seed: int = spec(0, lo=0, hi=2**31 - 1)
     water: WaterParams = WaterParams()
     clutter: tuple[SceneObject, ...] = ()
+
+    def __post_init__(self):
+        check(self)
 
 
 def camera_pose(vehicle_pose, scene: CameraScene = CameraScene()) -> tuple[float, float, float]:

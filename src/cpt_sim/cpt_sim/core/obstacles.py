@@ -32,6 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from cpt_ros.fields import FieldError, check, field_spec, spec, validate_value
+
 __all__ = [
     "Circle",
     "Kelp",
@@ -97,11 +99,14 @@ class Kelp:
     """
 
     shape: Shape
-    speed_factor: float = 0.3
-    trap_rate: float = 0.1
-    trap_duration: float = 30.0
-    release_turn: float = math.pi / 2
-    release_grace: float = 10.0
+    speed_factor: float = spec(0.3, lo=0.0, hi=1.0, strict=True)
+    trap_rate: float = spec(0.1, lo=0.0, hi=1e9, unit="1/s")
+    trap_duration: float = spec(30.0, lo=0.0, hi=1e6, unit="s")
+    release_turn: float = spec(math.pi / 2, lo=0.0, hi=math.pi, strict=True, unit="rad")
+    release_grace: float = spec(10.0, lo=0.0, hi=1e6, unit="s")
+
+    def __post_init__(self):
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -378,21 +383,31 @@ class ObstacleField:
 class SonarParams:
     """A forward-looking scanning sonar, as sensor_msgs/LaserScan (angles in base_link, rad).
 
-    Defaults: ±90° in 3° steps (61 beams), 0.5–30 m: a small AUV's obstacle-avoidance sonar sees
-    ~30 m ahead, 15 s at 2 m/s, enough to turn (2 m radius) well before a contact.
+    Defaults (the paper scenario's sensors.sonar): ±90° in 3° steps (61 beams), 0.5–30 m: a small
+    AUV's obstacle-avoidance sonar sees ~30 m ahead, 15 s at 2 m/s, enough to turn (2 m radius) well
+    before a contact.
+
+    Attributes
+    ----------
+    angle_min, angle_max : rad, first and last beam relative to the vehicle's yaw (CCW positive).
+    angle_increment : rad between beams (> 0; at most ~12,600 beams over the widest fan).
+    range_min, range_max : m, the sonar's range limits (range_min < range_max).
     """
 
-    angle_min: float = -math.pi / 2
-    angle_max: float = math.pi / 2
-    angle_increment: float = math.radians(3.0)
-    range_min: float = 0.5
-    range_max: float = 30.0
+    angle_min: float = spec(-1.5708, lo=-2.0 * math.pi, hi=2.0 * math.pi, unit="rad")
+    angle_max: float = spec(1.5708, lo=-2.0 * math.pi, hi=2.0 * math.pi, unit="rad")
+    angle_increment: float = spec(0.05236, lo=1e-3, hi=math.pi, unit="rad")
+    range_min: float = spec(0.5, lo=0.0, hi=1000.0, unit="m")
+    range_max: float = spec(30.0, lo=0.0, hi=1000.0, strict=True, unit="m")
 
     def __post_init__(self):
-        if not (self.angle_increment > 0.0 and self.angle_max >= self.angle_min):
-            raise ValueError(f"sonar: need angle_increment > 0 and angle_max >= angle_min, got {self}")
-        if not (0.0 <= self.range_min < self.range_max):
-            raise ValueError(f"sonar: need 0 <= range_min < range_max, got {self.range_min}, {self.range_max}")
+        check(self)
+        if self.angle_max < self.angle_min:
+            raise FieldError("angle_max", f"{self.angle_max!r} is below angle_min ({self.angle_min!r}); "
+                                          "allowed angle_max >= angle_min", type(self))
+        if not self.range_min < self.range_max:
+            raise FieldError("range_max", f"{self.range_max!r} is not above range_min ({self.range_min!r}); "
+                                          "allowed range_max > range_min", type(self))
 
     def angles(self) -> np.ndarray:
         """Beam angles relative to the vehicle's yaw, rad (LaserScan: angle_min + i·increment)."""
@@ -507,17 +522,9 @@ def parse_obstacles(spec: list | None) -> Obstacles:
         if kind == "rock":
             rocks.append(Rock(shape))
             continue
-        kw = {}
-        if "speed_factor" in item:
-            kw["speed_factor"] = _num(f"{where}.speed_factor", item["speed_factor"], 0.0, strict=True, hi=1.0)
-        if "trap_rate" in item:
-            kw["trap_rate"] = _num(f"{where}.trap_rate", item["trap_rate"], 0.0)
-        if "trap_duration" in item:
-            kw["trap_duration"] = _num(f"{where}.trap_duration", item["trap_duration"], 0.0)
-        if "release_grace" in item:
-            kw["release_grace"] = _num(f"{where}.release_grace", item["release_grace"], 0.0)
-        if "release_turn" in item:
-            kw["release_turn"] = _num(f"{where}.release_turn", item["release_turn"], 0.0, strict=True, hi=math.pi)
+        # the kelp options are checked against Kelp's field bounds, keyed by their place in the list
+        kw = {name: validate_value(f"{where}.{name}", item[name], field_spec(Kelp, name), Kelp)
+              for name in sorted(_KELP) if name in item}
         kelp.append(Kelp(shape, **kw))
     return Obstacles(tuple(rocks), tuple(kelp))
 

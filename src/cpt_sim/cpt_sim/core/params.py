@@ -5,13 +5,18 @@ values (Farrell et al. 2002 as pompy implements it) where the paper cites it, an
 choices otherwise (they match ``cpt_bringup/scenarios/paper.yaml``). Frames: ``map`` ENU
 (REP-103), x east, y north, yaw in rad CCW from +x; SI units throughout.
 
-Every class raises ``ValueError`` with a one-line message naming the bad field.
+Bounds and units are field metadata (:func:`cpt_ros.fields.spec`), checked in ``__post_init__``;
+the scenario checks and the nodes' ROS parameter descriptors are generated from them. Every class
+raises ``ValueError`` (:class:`cpt_ros.fields.FieldError`) with a one-line message naming the bad
+field.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
+from cpt_ros.fields import FieldError, check, spec
 
 # Farrell et al. 2002 corner-noise presets, H(s) = G ω² / (s² + 2ζω s + ω²): (G, ζ, ω).
 MEANDER_PRESETS: dict[str, tuple[float, float, float]] = {
@@ -21,26 +26,11 @@ MEANDER_PRESETS: dict[str, tuple[float, float, float]] = {
 }
 
 
-def _pair(name: str, value) -> tuple[float, float]:
-    try:
-        a, b = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair of numbers, got {value!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise ValueError(f"{name} must be finite, got ({a}, {b})")
-    return a, b
-
-
-def _finite(name: str, value, lo: float | None = None, strict: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v}")
-    if lo is not None and (v <= lo if strict else v < lo):
-        raise ValueError(f"{name} must be {'>' if strict else '>='} {lo}, got {v}")
-    return v
+#: m, the largest coordinate magnitude of an area, source or home (a 200 km square: far beyond any
+#: mission, small enough that grids over it stay finite)
+COORD = 1e5
+#: nodes of the flow grid at most (1001 x 1001): more is an allocation, not a simulation
+MAX_FLOW_NODES = 1_002_001
 
 
 def _set(obj, name: str, value) -> None:
@@ -49,17 +39,23 @@ def _set(obj, name: str, value) -> None:
 
 @dataclass(frozen=True)
 class AreaParams:
-    """Operation area (paper Sec. IV: x ∈ [0, 100] m, y ∈ [−50, 50] m); filaments leaving it are removed."""
+    """Operation area (paper Sec. IV: x ∈ [0, 100] m, y ∈ [−50, 50] m); filaments leaving it are removed.
 
-    x: tuple[float, float] = (0.0, 100.0)
-    y: tuple[float, float] = (-50.0, 50.0)
+    Attributes
+    ----------
+    x, y : [min, max] extent along x (east) and y (north), m.
+    """
+
+    x: tuple[float, float] = spec((0.0, 100.0), lo=-COORD, hi=COORD, unit="m")
+    y: tuple[float, float] = spec((-50.0, 50.0), lo=-COORD, hi=COORD, unit="m")
 
     def __post_init__(self):
+        check(self)
         for axis in ("x", "y"):
-            lo, hi = _pair(f"area.{axis}", getattr(self, axis))
+            lo, hi = getattr(self, axis)
             if not lo < hi:
-                raise ValueError(f"area.{axis} must be (min, max) with min < max (empty area), got ({lo}, {hi})")
-            _set(self, axis, (lo, hi))
+                raise FieldError(axis, f"{list(getattr(self, axis))} is an empty area; allowed [min, max] with min < max",
+                                 type(self))
 
     @property
     def width(self) -> float:
@@ -96,37 +92,24 @@ class FlowParams:
     grid_substeps : explicit-Euler steps of the interior per update (1 default).
     """
 
-    mean: tuple[float, float] = (2.0, 0.0)
-    K_x: float = 10.0
-    K_y: float = 10.0
-    grid_spacing: float = 5.0
-    meander: str = "large"
-    noise_gain: float | None = None
-    noise_damping: float | None = None
-    noise_bandwidth: float | None = None
-    noise_ref_dt: float = 0.01
-    update_period: float = 0.1
-    grid_substeps: int = 1
+    mean: tuple[float, float] = spec((2.0, 0.0), lo=-20.0, hi=20.0, unit="m/s")
+    K_x: float = spec(10.0, lo=0.0, hi=100.0, unit="m^2/s")
+    K_y: float = spec(10.0, lo=0.0, hi=100.0, unit="m^2/s")
+    grid_spacing: float = spec(5.0, lo=0.5, hi=50.0, unit="m")
+    meander: str = spec("large", choices=tuple(MEANDER_PRESETS))
+    noise_gain: float | None = spec(None, lo=0.0, hi=1000.0)
+    noise_damping: float | None = spec(None, lo=0.0, hi=100.0, strict=True)
+    noise_bandwidth: float | None = spec(None, lo=0.0, hi=100.0, strict=True, unit="rad/s")
+    noise_ref_dt: float = spec(0.01, lo=0.0, hi=1.0, strict=True, unit="s")
+    update_period: float = spec(0.1, lo=0.01, hi=1.0, unit="s")
+    grid_substeps: int = spec(1, lo=1, hi=1000)
 
     def __post_init__(self):
-        _set(self, "mean", _pair("flow.mean", self.mean))
-        for name in ("K_x", "K_y"):
-            _set(self, name, _finite(f"flow.{name}", getattr(self, name), 0.0))
-        _set(self, "grid_spacing", _finite("flow.grid_spacing", self.grid_spacing, 0.0, strict=True))
-        if self.meander not in MEANDER_PRESETS:
-            raise ValueError(f"flow.meander must be one of {', '.join(MEANDER_PRESETS)}, got {self.meander!r}")
+        check(self)
         g, z, w = MEANDER_PRESETS[self.meander]
-        _set(self, "noise_gain", _finite("flow.noise_gain", g if self.noise_gain is None else self.noise_gain, 0.0))
-        _set(self, "noise_damping", _finite("flow.noise_damping", z if self.noise_damping is None else self.noise_damping,
-                                            0.0, strict=True))
-        _set(self, "noise_bandwidth", _finite("flow.noise_bandwidth",
-                                              w if self.noise_bandwidth is None else self.noise_bandwidth,
-                                              0.0, strict=True))
-        _set(self, "noise_ref_dt", _finite("flow.noise_ref_dt", self.noise_ref_dt, 0.0, strict=True))
-        _set(self, "update_period", _finite("flow.update_period", self.update_period, 0.0, strict=True))
-        if int(self.grid_substeps) != self.grid_substeps or self.grid_substeps < 1:
-            raise ValueError(f"flow.grid_substeps must be an integer >= 1, got {self.grid_substeps!r}")
-        _set(self, "grid_substeps", int(self.grid_substeps))
+        for name, preset in (("noise_gain", g), ("noise_damping", z), ("noise_bandwidth", w)):
+            if getattr(self, name) is None:
+                _set(self, name, preset)
 
     @property
     def input_gain(self) -> float:
@@ -166,28 +149,18 @@ class PlumeParams:
         ``dt`` = every step). See :mod:`cpt_sim.core.plume`.
     """
 
-    source: tuple[float, float] = (20.0, 0.0)
-    release_rate: float = 10.0
-    sigma: float = 0.2
-    r0_sq: float = 0.001
-    gamma: float = 0.001
-    q: float = 8.3e8
-    concentration_form: str = "normalised"
-    dispersion_period: float = 0.1
-    advection_period: float | None = None
+    source: tuple[float, float] = spec((20.0, 0.0), lo=-COORD, hi=COORD, unit="m")
+    release_rate: float = spec(10.0, lo=0.0, hi=1000.0, unit="1/s")
+    sigma: float = spec(0.2, lo=0.0, hi=20.0, unit="m/sqrt(s)")
+    r0_sq: float = spec(0.001, lo=1e-9, hi=100.0, unit="m^2")
+    gamma: float = spec(0.001, lo=0.0, hi=10.0, unit="m^2/s")
+    q: float = spec(8.3e8, lo=0.0, hi=1e30, unit="molecules")
+    concentration_form: str = spec("normalised", choices=("normalised", "original"))
+    dispersion_period: float = spec(0.1, lo=0.0, hi=10.0, strict=True, unit="s")
+    advection_period: float | None = spec(None, lo=0.0, hi=10.0, strict=True, unit="s")
 
     def __post_init__(self):
-        _set(self, "source", _pair("plume.source", self.source))
-        _set(self, "release_rate", _finite("plume.release_rate", self.release_rate, 0.0))
-        _set(self, "sigma", _finite("plume.sigma", self.sigma, 0.0))
-        _set(self, "r0_sq", _finite("plume.r0_sq", self.r0_sq, 0.0, strict=True))
-        _set(self, "gamma", _finite("plume.gamma", self.gamma, 0.0))
-        _set(self, "q", _finite("plume.q", self.q, 0.0))
-        if self.concentration_form not in ("normalised", "original"):
-            raise ValueError(f"plume.concentration_form must be 'normalised' or 'original', got {self.concentration_form!r}")
-        _set(self, "dispersion_period", _finite("plume.dispersion_period", self.dispersion_period, 0.0, strict=True))
-        if self.advection_period is not None:
-            _set(self, "advection_period", _finite("plume.advection_period", self.advection_period, 0.0, strict=True))
+        check(self)
 
     @property
     def exponent_scale(self) -> float:
@@ -211,20 +184,13 @@ class VehicleParams:
     max_accel : m/s², speed slew limit (inf = the speed follows the command at once).
     """
 
-    speed_mode: str = "ground"
-    max_speed: float = 4.0
-    max_turn_rate: float = 1.0
-    max_accel: float = math.inf
+    speed_mode: str = spec("ground", choices=("ground", "water"))
+    max_speed: float = spec(4.0, lo=0.0, hi=20.0, unit="m/s")
+    max_turn_rate: float = spec(1.0, lo=0.01, hi=100.0, unit="rad/s")
+    max_accel: float = spec(math.inf, lo=0.0, strict=True, allow_inf=True, unit="m/s^2")
 
     def __post_init__(self):
-        if self.speed_mode not in ("ground", "water"):
-            raise ValueError(f"vehicle.speed_mode must be 'ground' or 'water', got {self.speed_mode!r}")
-        _set(self, "max_speed", _finite("vehicle.max_speed", self.max_speed, 0.0))
-        _set(self, "max_turn_rate", _finite("vehicle.max_turn_rate", self.max_turn_rate, 0.0, strict=True))
-        a = float(self.max_accel)
-        if math.isnan(a) or a <= 0.0:
-            raise ValueError(f"vehicle.max_accel must be > 0 (inf allowed), got {self.max_accel!r}")
-        _set(self, "max_accel", a)
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -235,24 +201,32 @@ class SensorParams:
     detection belongs to the consumers). current: water velocity at the vehicle + white
     N(0, std²) per component (paper: "corrupted by additive noise that is white normal";
     std chosen 0.1 m/s). nav: pose and ground velocity + optional noise (position m, yaw rad,
-    velocity m/s). All 10 Hz by default, the control rate, so every control tick sees a fresh sample.
+    velocity m/s). Current and nav at 10 Hz, the control rate, so every control tick sees a fresh
+    sample; the fluorometer at 1.2 Hz (paper scenario: an in-situ fluorometer's ~1 Hz response).
+
+    Attributes
+    ----------
+    fluorometer_rate : Hz, fluorometer sample rate. Default 1.2 (with it SIZ_T reproduces Table I).
+    fluorometer_noise_std : std of the additive fluorometer noise, concentration units. Default 0.
+    current_rate : Hz, current-meter sample rate. Default 10.
+    current_noise_std : m/s, std of the white noise on each measured flow component. Default 0.1.
+    nav_rate : Hz, navigation sample rate. Default 10.
+    nav_noise_std : m, std of the position noise. Default 0 (ideal navigation).
+    nav_yaw_noise_std : rad, std of the yaw noise. Default 0.
+    nav_velocity_noise_std : m/s, std of the ground-velocity noise. Default 0.
     """
 
-    fluorometer_rate: float = 10.0
-    fluorometer_noise_std: float = 0.0
-    current_rate: float = 10.0
-    current_noise_std: float = 0.1
-    nav_rate: float = 10.0
-    nav_noise_std: float = 0.0
-    nav_yaw_noise_std: float = 0.0
-    nav_velocity_noise_std: float = 0.0
+    fluorometer_rate: float = spec(1.2, lo=0.1, hi=1000.0, unit="Hz")
+    fluorometer_noise_std: float = spec(0.0, lo=0.0, hi=1e30)
+    current_rate: float = spec(10.0, lo=0.1, hi=1000.0, unit="Hz")
+    current_noise_std: float = spec(0.1, lo=0.0, hi=10.0, unit="m/s")
+    nav_rate: float = spec(10.0, lo=0.1, hi=1000.0, unit="Hz")
+    nav_noise_std: float = spec(0.0, lo=0.0, hi=10.0, unit="m")
+    nav_yaw_noise_std: float = spec(0.0, lo=0.0, hi=math.pi, unit="rad")
+    nav_velocity_noise_std: float = spec(0.0, lo=0.0, hi=10.0, unit="m/s")
 
     def __post_init__(self):
-        for name in ("fluorometer_rate", "current_rate", "nav_rate"):
-            _set(self, name, _finite(f"sensors.{name}", getattr(self, name), 0.0, strict=True))
-        for name in ("fluorometer_noise_std", "current_noise_std", "nav_noise_std", "nav_yaw_noise_std",
-                     "nav_velocity_noise_std"):
-            _set(self, name, _finite(f"sensors.{name}", getattr(self, name), 0.0))
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -275,22 +249,25 @@ class WorldParams:
     plume: PlumeParams = field(default_factory=PlumeParams)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     sensors: SensorParams = field(default_factory=SensorParams)
-    start: tuple[float, float] = (80.0, -30.0)
-    start_yaw: float = 0.0
-    dt: float = 0.01
-    spin_up_s: float = 120.0
+    start: tuple[float, float] = spec((80.0, -30.0), lo=-COORD, hi=COORD, unit="m")
+    start_yaw: float = spec(0.0, lo=-2.0 * math.pi, hi=2.0 * math.pi, unit="rad")
+    dt: float = spec(0.01, lo=1e-4, hi=0.1, unit="s")
+    spin_up_s: float = spec(120.0, lo=0.0, hi=10000.0, unit="s")
 
     def __post_init__(self):
         for name, cls in (("area", AreaParams), ("flow", FlowParams), ("plume", PlumeParams),
                           ("vehicle", VehicleParams), ("sensors", SensorParams)):
             if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}")
-        _set(self, "dt", _finite("dt", self.dt, 0.0, strict=True))
-        _set(self, "start", _pair("start", self.start))
-        _set(self, "start_yaw", _finite("start_yaw", self.start_yaw))
-        _set(self, "spin_up_s", _finite("spin_up_s", self.spin_up_s, 0.0))
+                raise FieldError(name, f"{type(getattr(self, name)).__name__} is not a {cls.__name__}", type(self))
+        check(self)
         if not self.area.contains(self.plume.source):
-            raise ValueError(f"plume.source {self.plume.source} lies outside the area x={self.area.x}, y={self.area.y}")
+            raise FieldError("source", f"{list(self.plume.source)} lies outside the area x={list(self.area.x)}, "
+                                       f"y={list(self.area.y)}", PlumeParams)
+        nx = max(2, int(round(self.area.width / self.flow.grid_spacing))) + 1
+        ny = max(2, int(round(self.area.height / self.flow.grid_spacing))) + 1
+        if nx * ny > MAX_FLOW_NODES:
+            raise FieldError("grid_spacing", f"{self.flow.grid_spacing!r} gives a {nx} x {ny} flow grid over the area; "
+                                             f"allowed at most {MAX_FLOW_NODES} nodes", FlowParams)
 
     def steps(self, seconds: float) -> int:
         """Whole number of dt steps in ``seconds`` (rounded, ≥ 0)."""

@@ -13,18 +13,37 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from cpt_ros.fields import FieldError, check, spec
+
 OUTCOMES = ("success", "spurious", "over_time")
 
 
 @dataclass(frozen=True)
 class ScoringParams:
-    source: tuple[float, float] = (20.0, 0.0)
-    success_radius: float = 10.0
-    t_max: float = 1000.0
-    #: the return home may run past T_max (only a late *declaration* fails a mission); stop here
-    t_hard: float = 2000.0
-    #: mean flow (m/s), to split the error into down-flow (+) and cross-flow parts
-    flow_mean: tuple[float, float] = (2.0, 0.0)
+    """How a mission is scored (paper Sec. IV).
+
+    Attributes
+    ----------
+    source : (x, y) true source, m (paper (20, 0)).
+    success_radius : m, success = declared within this distance of the true source; also where
+        T_D starts (paper 10).
+    t_max : T_max, s; no declaration by then = over time (paper 1000).
+    t_hard : s, the return home may run past T_max (only a late *declaration* fails a mission);
+        the mission stops here (>= t_max; the scenario uses 2 T_max).
+    flow_mean : (u, v) mean flow, m/s, to split the error into down-flow (+) and cross-flow parts.
+    """
+
+    source: tuple[float, float] = spec((20.0, 0.0), lo=-1e5, hi=1e5, unit="m")
+    success_radius: float = spec(10.0, lo=0.0, hi=1000.0, unit="m")
+    t_max: float = spec(1000.0, lo=1.0, hi=1e6, unit="s")
+    t_hard: float = spec(2000.0, lo=1.0, hi=2e6, unit="s")
+    flow_mean: tuple[float, float] = spec((2.0, 0.0), lo=-20.0, hi=20.0, unit="m/s")
+
+    def __post_init__(self):
+        check(self)
+        if self.t_hard < self.t_max:
+            raise FieldError("t_hard", f"{self.t_hard!r} is below t_max ({self.t_max!r}); allowed t_hard >= t_max",
+                             type(self))
 
 
 class Scorer:
@@ -60,7 +79,7 @@ class Scorer:
         return self.declaration is None and t - self.t0 >= self.p.t_max
 
     def result(self, lcdp_count: int, seed: int) -> dict:
-        """The fixed mission JSON keys (DESIGN.md) plus dx/dy/down-flow detail keys."""
+        """The fixed mission JSON keys (README "Commands") plus dx/dy/down-flow detail keys."""
         out = {"outcome": "over_time", "declared": None, "error_m": None, "t_declare_s": None, "t_d_s": None,
                "t_mission_s": None if self.t_complete is None else self.t_complete - self.t0,
                "lcdp_count": int(lcdp_count), "seed": int(seed), "dx_m": None, "dy_m": None, "downflow_m": None}

@@ -13,21 +13,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cpt_ros.fields import check, spec
+
 
 @dataclass(frozen=True)
 class CameraTriggerParams:
-    """Attributes
+    """When the Source-Verification camera fires (scenario ``camera``, ``mission.visit_declared``).
+
+    Attributes
     ----------
     enabled : take the picture at all (the paper scenario does not visit the declared point).
-    trigger_radius : m, fire within this distance of the declared point (> the visit radius 2 m).
+    trigger_radius : m, fire within this distance of the declared point. Default 1.5 (> the 1 m
+        visit radius of behaviors.declare_source.declared_radius).
     settle_s : s after the declaration before the camera may fire (>= a few control ticks).
     turbidity : water turbidity of the rendered scene, >= 0 (0 clear, 1 murky).
     """
 
-    enabled: bool = False
-    trigger_radius: float = 3.0
-    settle_s: float = 1.0
-    turbidity: float = 0.2
+    enabled: bool = spec(False)
+    trigger_radius: float = spec(1.5, lo=0.0, hi=100.0, unit="m")
+    settle_s: float = spec(1.0, lo=0.0, hi=1e4, unit="s")
+    turbidity: float = spec(0.2, lo=0.0, hi=10.0)
+
+    def __post_init__(self):
+        check(self)
 
 
 class CameraTrigger:

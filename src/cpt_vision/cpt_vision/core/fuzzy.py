@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from cpt_ros.fields import check, spec
 from cpt_vision.core.colour import (
     CORRECTIONS,
     SPACES,
@@ -117,30 +118,23 @@ class FuzzyParams:
     flat_field : divide out smooth illumination (vignetting, lamp spot) before the correction.
     """
 
-    pattern_rgb: tuple[int, int, int] = (255, 0, 170)
-    space: str = "hsv"
+    pattern_rgb: tuple[int, int, int] = spec((255, 0, 170), lo=0, hi=255, integer=True)
+    space: str = spec("hsv", choices=SPACES)
     terms: tuple[Terms, Terms, Terms] | None = None
-    medium_weight: float = 0.3
-    defuzz: str = "centroid"
-    out_sets: tuple[float, float] = (0.3, 0.7)
-    threshold: float = 0.5
-    correct: str = "restore"
-    contrast_gain: float = 1.5
-    background_rgb: tuple[int, int, int] = (190, 174, 132)
-    dark_fraction: float = 0.25  # calibrated on the tuning seed of the evaluation (see evaluate)
+    medium_weight: float = spec(0.3, lo=0.0, hi=1.0)
+    defuzz: str = spec("centroid", choices=("centroid", "weighted"))
+    out_sets: tuple[float, float] = spec((0.3, 0.7), lo=0.0, hi=1.0)
+    threshold: float = spec(0.5, lo=0.0, hi=1.0)
+    correct: str = spec("restore", choices=CORRECTIONS)
+    contrast_gain: float = spec(1.5, lo=0.1, hi=10.0)
+    background_rgb: tuple[int, int, int] = spec((190, 174, 132), lo=0, hi=255, integer=True)
+    dark_fraction: float = spec(0.25, lo=0.0, hi=0.95)  # calibrated on the tuning seed of the evaluation (see evaluate)
     flat_field: bool = True
 
     def __post_init__(self):
-        if self.space not in SPACES:
-            raise ValueError(f"space must be one of {SPACES}, got {self.space!r}")
-        if self.defuzz not in ("centroid", "weighted"):
-            raise ValueError(f"defuzz must be centroid or weighted, got {self.defuzz!r}")
-        if not 0.0 <= self.medium_weight <= 1.0:
-            raise ValueError("medium_weight must be in [0, 1]")
-        if not 0.0 <= self.out_sets[0] < self.out_sets[1] <= 1.0:
+        check(self)
+        if not self.out_sets[0] < self.out_sets[1]:
             raise ValueError("out_sets must satisfy 0 ≤ o0 < o1 ≤ 1")
-        if self.correct not in CORRECTIONS:
-            raise ValueError(f"correct must be one of {CORRECTIONS}, got {self.correct!r}")
 
     @property
     def matched_rgb(self) -> tuple[int, int, int]:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from cpt_ros.fields import check, spec
 from cpt_vision.core.colour import mix_rgb
 from cpt_vision.core.fuzzy import (
     FuzzyParams,
@@ -73,26 +74,29 @@ class VerifyParams:
     source: FuzzyParams = FuzzyParams()
     plume: FuzzyParams = DEFAULT_PLUME
     require_plume: bool = False
-    low_threshold: float = 0.4  # hysteresis floor on y; ≥ source.threshold disables growing
-    open_px: int = 3
-    close_px: int = 5
-    min_area_px: int = 150
-    min_degree: float = 0.5
-    min_degree_large: float = 0.6
-    large_from_px: int = 2000
-    large_to_px: int = 8000
-    speckle_px: int = 30  # components smaller than this are dropped from the output mask
-    plume_gap_px: int = 15
-    min_plume_area_px: int = 300
-    veil_alpha: float = 0.25
+    low_threshold: float = spec(0.4, lo=0.0, hi=1.0)  # hysteresis floor on y; ≥ source.threshold disables growing
+    open_px: int = spec(3, lo=0, hi=31, unit="px")
+    close_px: int = spec(5, lo=0, hi=31, unit="px")
+    min_area_px: int = spec(150, lo=1, hi=10_000_000, unit="px")
+    min_degree: float = spec(0.5, lo=0.0, hi=1.0)
+    min_degree_large: float = spec(0.6, lo=0.0, hi=1.0)
+    large_from_px: int = spec(2000, lo=0, hi=10_000_000, unit="px")
+    large_to_px: int = spec(8000, lo=0, hi=10_000_000, unit="px")
+    speckle_px: int = spec(30, lo=0, hi=10_000_000, unit="px")  # components smaller than this are dropped from the output mask
+    plume_gap_px: int = spec(15, lo=0, hi=1000, unit="px")
+    min_plume_area_px: int = spec(300, lo=0, hi=10_000_000, unit="px")
+    veil_alpha: float = spec(0.25, lo=0.0, hi=0.95)
     veil_terms: tuple[Terms, Terms, Terms] = (Terms(10, 22, 26, 36), Terms(40, 80, 90, 130), Terms(40, 85, 90, 120))
-    veil_threshold: float = 0.5
-    veil_margin: float = 0.5
+    veil_threshold: float = spec(0.5, lo=0.0, hi=1.0)
+    veil_margin: float = spec(0.5, lo=0.0, hi=10.0)
     largest_only: bool = True
     two_stage: bool = True
-    detect_threshold: float = 0.3
-    detect_min_px: int = 4
-    detect_margin_px: int = 8
+    detect_threshold: float = spec(0.3, lo=0.0, hi=1.0)
+    detect_min_px: int = spec(4, lo=0, hi=1_000_000, unit="px")
+    detect_margin_px: int = spec(8, lo=0, hi=1000, unit="px")
+
+    def __post_init__(self):
+        check(self)
 
 
 @dataclass

@@ -1,9 +1,9 @@
 """cpt_source_verification_node: fuzzy colour Source-Verification (Li et al. Sec. V) of camera frames.
 
-Subscribes to /camera/image_raw (sensor_msgs/Image; sensor-data QoS, or reliable with ``reliable``
+Subscribes to camera/image_raw (sensor_msgs/Image; sensor-data QoS, or reliable with ``reliable``
 for lockstep), runs ``cpt_vision.core.verify.verify`` on each frame and publishes
-cpt_interfaces/SourceVerification on /cpt/verification and the source mask (mono8, same size as the
-frame) on /cpt/verification/mask, both with the frame's header. A frame that cannot be read (an
+cpt_interfaces/SourceVerification on cpt/verification and the source mask (mono8, same size as the
+frame) on cpt/verification/mask, both with the frame's header. A frame that cannot be read (an
 unsupported encoding, zero size, a row step shorter than the row or a short buffer) is dropped with
 a throttled warning and counted in /diagnostics; the node keeps running.
 
@@ -21,35 +21,19 @@ from dataclasses import replace
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 
-from cpt_behaviors.nodes.common import (
-    RELIABLE,
-    Diagnostics,
-    declare_dataclass,
-    field_docs,
-    freeze_parameters,
-    run_node,
-)
 from cpt_interfaces.msg import SourceVerification
+from cpt_ros import codec, topics
+from cpt_ros.diagnostics import Diagnostics
+from cpt_ros.images import mask_msg
+from cpt_ros.node import run_node
+from cpt_ros.params import declare_dataclass, field_docs, freeze_parameters
+from cpt_ros.qos import RELIABLE, SENSOR_DATA
 from cpt_vision.core.fuzzy import FuzzyParams, Terms
-from cpt_vision.core.image import ImageError
+from cpt_vision.core.image import ImageError, rgb_from_buffer
 from cpt_vision.core.verify import Verdict, VerifyParams, verify
-from cpt_vision.nodes.image_msgs import mask_msg, rgb_from_msg
 
-# (lo, hi) of the numeric fields; fields not named get declare_dataclass's [0, 1e9]
-FUZZY_RANGES = {
-    "medium_weight": (0.0, 1.0), "threshold": (0.0, 1.0), "contrast_gain": (0.1, 10.0),
-    "dark_fraction": (0.0, 0.95),
-}
-VERIFY_RANGES = {
-    "low_threshold": (0.0, 1.0), "min_degree": (0.0, 1.0), "open_px": (0, 31), "close_px": (0, 31),
-    "min_area_px": (1, 10_000_000), "speckle_px": (0, 10_000_000), "plume_gap_px": (0, 1000),
-    "min_plume_area_px": (0, 10_000_000), "veil_alpha": (0.0, 0.95), "veil_threshold": (0.0, 1.0),
-    "veil_margin": (0.0, 10.0), "min_degree_large": (0.0, 1.0), "detect_threshold": (0.0, 1.0),
-    "detect_margin_px": (0, 1000),
-}
 _RGB_FIELDS = ("pattern_rgb", "background_rgb")
 _PAIR_FIELDS = ("out_sets",)
 
@@ -57,7 +41,7 @@ _PAIR_FIELDS = ("out_sets",)
 def _declare_fuzzy(node: Node, default: FuzzyParams, prefix: str) -> FuzzyParams:
     """FuzzyParams as ``prefix.*``: scalars via declare_dataclass, colours/pairs/breakpoints checked here."""
     special = _RGB_FIELDS + _PAIR_FIELDS + ("terms",)
-    base = declare_dataclass(node, default, prefix, FUZZY_RANGES, skip=special)
+    base = declare_dataclass(node, default, prefix, skip=special)
     docs = field_docs(FuzzyParams)
     values = {}
     for name in _RGB_FIELDS:
@@ -105,7 +89,7 @@ def declare_verify_params(node: Node, default: VerifyParams | None = None) -> Ve
     default = VerifyParams() if default is None else default
     source = _declare_fuzzy(node, default.source, "source.")
     plume = _declare_fuzzy(node, default.plume, "plume.")
-    rest = declare_dataclass(node, default, "", VERIFY_RANGES, skip=("source", "plume", "veil_terms"))
+    rest = declare_dataclass(node, default, "", skip=("source", "plume", "veil_terms"))
     veil_terms = _declare_breakpoints(node, "veil_breakpoints", default.veil_terms, allow_default=False)
     try:
         return replace(rest, source=source, plume=plume, veil_terms=veil_terms)
@@ -115,11 +99,12 @@ def declare_verify_params(node: Node, default: VerifyParams | None = None) -> Ve
 
 def verification_msg(verdict: Verdict, params: VerifyParams, hdr) -> SourceVerification:
     """cpt_interfaces/SourceVerification of a verdict (blob_u/blob_v NaN without a blob)."""
-    u, v = verdict.blob_centroid
-    return SourceVerification(
-        header=hdr, verified=bool(verdict.verified), confidence=float(verdict.confidence),
-        matched_fraction=float(verdict.matched_fraction), pattern_rgb=[int(c) for c in params.source.pattern_rgb],
-        blob_area_px=int(verdict.blob_area_px), blob_u=float(u), blob_v=float(v))
+    return codec.verification_to_msg(verdict, params.source.pattern_rgb, verdict.blob_centroid, hdr)
+
+
+def rgb_from_msg(msg: Image):
+    """H×W×3 uint8 RGB from a sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8, mono8); ImageError otherwise."""
+    return rgb_from_buffer(msg.data, msg.height, msg.width, msg.encoding, msg.step)
 
 
 class SourceVerificationNode(Node):
@@ -130,13 +115,13 @@ class SourceVerificationNode(Node):
             description="Subscribe to images reliable (lockstep: every frame) instead of sensor-data QoS "
                         "(best effort, REP-2003).")).value)
         self.publish_mask = bool(self.declare_parameter("publish_mask", True, ParameterDescriptor(
-            description="Publish the source mask (mono8) on /cpt/verification/mask.")).value)
+            description="Publish the source mask (mono8) on cpt/verification/mask.")).value)
         freeze_parameters(self)
         self.diag = Diagnostics(self)
-        self.verdict_pub = self.create_publisher(SourceVerification, "/cpt/verification", RELIABLE)
-        self.mask_pub = self.create_publisher(Image, "/cpt/verification/mask", RELIABLE)
-        self.create_subscription(Image, "/camera/image_raw", self.on_image,
-                                 RELIABLE if reliable else qos_profile_sensor_data)
+        self.verdict_pub = self.create_publisher(SourceVerification, topics.VERIFICATION, RELIABLE)
+        self.mask_pub = self.create_publisher(Image, topics.VERIFICATION_MASK, RELIABLE)
+        self.create_subscription(Image, topics.CAMERA_IMAGE, self.on_image,
+                                 RELIABLE if reliable else SENSOR_DATA)
         self.diag.values["pattern_rgb"] = ",".join(str(c) for c in self.params.source.pattern_rgb)
 
     def on_image(self, msg: Image) -> None:

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from cpt_behaviors.core import wire
+from cpt_ros import wire
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.3, -1.2, math.pi - 1e-9, -math.pi + 1e-9, 2.5])
@@ -20,7 +20,3 @@ def test_stamps_are_integer_nanoseconds():
     assert wire.from_ns(ns) == 123.4
 
 
-def test_sensing_over_wire_matches_the_node_conversion():
-    s = wire.sensing_over_wire(10.1, 1.0, 2.0, 0.7, 2.0, 0.1, 5.0)
-    assert s.t == wire.from_ns(wire.stamp_to_ns(*wire.ns_to_stamp(wire.to_ns(10.1))))
-    assert s.yaw == wire.yaw_from_quaternion(*wire.quaternion_from_yaw(0.7))

@@ -1,8 +1,8 @@
-"""numpy images ↔ sensor_msgs: what the simulator's camera publishes and the verification node returns.
+"""numpy images -> sensor_msgs: what the simulator's camera publishes and the verification node returns.
 
-Pure conversions (no node, no spinning): the simulator node, the verification node and the tests
-share them, so an image crosses the wire the same way everywhere. Stamps are integer nanoseconds
-(``cpt_behaviors.core.wire``).
+Pure conversions (no node, no spinning), shared so an image crosses the wire the same way
+everywhere. A bad array raises ValueError (cpt_vision's ImageError is one). Decoding a received
+image into RGB is the vision package's (``cpt_vision.core.image.rgb_from_buffer``).
 """
 
 from __future__ import annotations
@@ -11,24 +11,16 @@ import numpy as np
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
-from cpt_behaviors.core.wire import ns_to_stamp
-from cpt_vision.core.image import ImageError, rgb_from_buffer
+from cpt_ros.codec import header
 
-__all__ = ["header", "image_msg", "mask_msg", "camera_info_msg", "camera_msgs", "rgb_from_msg"]
-
-
-def header(stamp_ns: int, frame_id: str) -> Header:
-    """std_msgs/Header with a stamp in integer nanoseconds."""
-    h = Header(frame_id=frame_id)
-    h.stamp.sec, h.stamp.nanosec = ns_to_stamp(stamp_ns)
-    return h
+__all__ = ["camera_info_msg", "camera_msgs", "header", "image_msg", "mask_msg"]
 
 
 def image_msg(rgb: np.ndarray, hdr: Header) -> Image:
     """sensor_msgs/Image rgb8 from an H×W×3 uint8 RGB array (C-contiguous copy if needed)."""
     rgb = np.asarray(rgb)
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ImageError(f"rgb8 needs an H×W×3 uint8 array, got {rgb.dtype} {rgb.shape}")
+        raise ValueError(f"rgb8 needs an H×W×3 uint8 array, got {rgb.dtype} {rgb.shape}")
     h, w, _ = rgb.shape
     return Image(header=hdr, height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
                  data=np.ascontiguousarray(rgb).tobytes())
@@ -38,7 +30,7 @@ def mask_msg(mask: np.ndarray, hdr: Header) -> Image:
     """sensor_msgs/Image mono8 from an H×W uint8 mask (0/255)."""
     mask = np.asarray(mask)
     if mask.dtype != np.uint8 or mask.ndim != 2:
-        raise ImageError(f"mono8 needs an H×W uint8 array, got {mask.dtype} {mask.shape}")
+        raise ValueError(f"mono8 needs an H×W uint8 array, got {mask.dtype} {mask.shape}")
     h, w = mask.shape
     return Image(header=hdr, height=h, width=w, encoding="mono8", is_bigendian=0, step=w,
                  data=np.ascontiguousarray(mask).tobytes())
@@ -61,10 +53,5 @@ def camera_msgs(frame, info: dict, stamp_ns: int, frame_id: str = "camera") -> t
     rgb = getattr(frame, "image", frame)
     img = image_msg(rgb, header(stamp_ns, frame_id))
     if (img.width, img.height) != (int(info["width"]), int(info["height"])):
-        raise ImageError(f"image is {img.width}×{img.height} but camera_info says {info['width']}×{info['height']}")
+        raise ValueError(f"image is {img.width}×{img.height} but camera_info says {info['width']}×{info['height']}")
     return img, camera_info_msg(info, img.header)
-
-
-def rgb_from_msg(msg: Image) -> np.ndarray:
-    """H×W×3 uint8 RGB from a sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8, mono8); ImageError otherwise."""
-    return rgb_from_buffer(msg.data, msg.height, msg.width, msg.encoding, msg.step)

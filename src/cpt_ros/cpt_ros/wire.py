@@ -2,7 +2,7 @@
 
 The in-process runner passes every sensor value through these same conversions, so a behavior
 sees bit-identical inputs whether it runs in one loop or as a node fed by topics (lockstep
-equivalence, DESIGN.md "Time and lockstep"). Times on the wire are integer nanoseconds
+equivalence, docs/architecture.md). Times on the wire are integer nanoseconds
 (builtin_interfaces/Time); yaw travels as a z-rotation quaternion (nav_msgs/Odometry); sonar
 angles and ranges are float32 (sensor_msgs/LaserScan).
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from array import array
 
-from cpt_behaviors.core.types import Sensing
+from cpt_ros.types import Sensing
 
 NS_PER_S = 1_000_000_000
 
@@ -46,10 +46,36 @@ def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+#: a received orientation is used if its quaternion's norm is within these bounds (then normalised): an
+#: unset (all-zero) or garbage quaternion would otherwise read as some heading
+QUATERNION_NORM = (0.5, 2.0)
+#: closer to 1 than this, a norm is left as it is (the runner's and the nodes' yaw stay bit-identical)
+_UNIT_TOL = 1e-9
+
+
+def yaw_from_orientation(x: float, y: float, z: float, w: float) -> float | None:
+    """Yaw (rad) of a received orientation, or None if it is not a rotation: non-finite, or its norm
+    (computed scaled by the largest component, so 1e200 components do not overflow) outside
+    ``QUATERNION_NORM``. Every node and the in-process runner read orientations through this."""
+    q = (float(x), float(y), float(z), float(w))
+    if not all(math.isfinite(c) for c in q):
+        return None
+    m = max(abs(c) for c in q)
+    if m == 0.0:
+        return None
+    norm = m * math.sqrt(sum((c / m) ** 2 for c in q))
+    lo, hi = QUATERNION_NORM
+    if not lo <= norm <= hi:
+        return None
+    if abs(norm - 1.0) > _UNIT_TOL:
+        q = tuple(c / norm for c in q)
+    return yaw_from_quaternion(*q)
+
+
 def sensing_over_wire(t: float, x: float, y: float, yaw: float, flow_u: float, flow_v: float,
                       concentration: float) -> Sensing:
-    """The Sensing a behavior node would build from messages carrying these values."""
-    return Sensing(t=from_ns(to_ns(t)), x=x, y=y, yaw=yaw_from_quaternion(*quaternion_from_yaw(yaw)),
+    """The Sensing a behavior node builds from messages carrying these values."""
+    return Sensing(t=from_ns(to_ns(t)), x=x, y=y, yaw=yaw_from_orientation(*quaternion_from_yaw(yaw)),
                    flow_u=flow_u, flow_v=flow_v, concentration=concentration)
 
 

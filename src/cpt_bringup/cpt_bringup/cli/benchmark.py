@@ -1,0 +1,140 @@
+"""`cpt benchmark`: the paper's strategy and its peers on the same scenarios and mission seeds."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+
+from cpt_bringup.cli._common import check_seed
+from cpt_bringup.errors import CptError
+
+COMMAND = "benchmark"
+HELP = "compare strategies (paper, surge-cast, surge-spiral, infotaxis, particle filter) over scenarios"
+DESCRIPTION = (
+    "Runs every strategy x scenario cell on the same --runs mission seeds (derived from --seed as "
+    "`cpt montecarlo` derives them, so the paper row is `cpt montecarlo` on those seeds) and prints "
+    "success, spurious and over-time rates with 95 %% intervals, the mean error, T_D, T_T, the search "
+    "path and path / straight-line distance start -> source. Writes DIR/benchmark.json (cells: strategy, "
+    "scenario, runs, success_rate, spurious, over_time, mean_error_m, mean_t_d_s, mean_t_mission_s, "
+    "mean_path_m), DIR/benchmark.csv (one row per mission), DIR/benchmark.md (the table), "
+    "DIR/cells/<scenario>/<strategy>/summary.json and DIR/benchmark.png. Ctrl-C stops early and "
+    "writes the cells that finished."
+)
+
+
+def add_arguments(p):
+    from cpt_bringup.core.montecarlo import default_workers
+
+    p.add_argument("--strategies", default=None, metavar="A,B,...",
+                   help="strategies to compare (default: all of them, the paper's first)")
+    p.add_argument("--scenarios", nargs="+", default=["paper"], metavar="NAME,...|FILE",
+                   help="built-in scenario names and/or YAML files, comma- or space-separated; a file's cell "
+                        "is named by its file stem (default paper)")
+    p.add_argument("--runs", type=int, default=300, help="missions per cell (default 300)")
+    p.add_argument("--seed", type=int, default=0, help="batch seed of the mission seeds (default 0, as montecarlo)")
+    p.add_argument("--workers", type=int, default=default_workers(), help="worker processes (default: cores)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one scenario key in every cell, e.g. --set declare.method=refined (repeatable)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/benchmark-<time>)")
+    p.add_argument("--json", action="store_true", help="print benchmark.json instead of the table")
+
+
+def _strategies(text: str | None) -> list[str]:
+    from cpt_bringup.core.layers import STRATEGIES
+
+    if text is None:
+        return list(STRATEGIES)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise CptError("--strategies: expected a comma-separated list, e.g. paper,infotaxis")
+    for n in names:
+        if n not in STRATEGIES:
+            raise CptError(f"--strategies: unknown strategy {n!r}; strategies: {', '.join(STRATEGIES)}")
+    if len(set(names)) != len(names):
+        raise CptError(f"--strategies: {text!r} names a strategy twice")
+    return names
+
+
+def _scenarios(items: list[str], sets: list[str]) -> list[tuple[str, dict]]:
+    """(cell name, scenario) of each --scenarios item, validated before any mission runs."""
+    from cpt_bringup.core.scenario import ScenarioError, load_scenario
+
+    names = [n.strip() for item in items for n in item.split(",") if n.strip()]
+    if not names:
+        raise CptError("--scenarios: expected built-in names or files, e.g. paper,flow_north")
+    for item in sets:
+        if item.partition("=")[0].strip() == "strategy":
+            raise CptError("--set strategy=...: choose strategies with --strategies")
+    out: list[tuple[str, dict]] = []
+    for n in names:
+        try:
+            sc = load_scenario(n, sets)
+        except ScenarioError as exc:
+            raise CptError(f"--scenarios {n}: {exc}") from None
+        if any(sc["name"] == name for name, _ in out):
+            raise CptError(f"--scenarios: two scenarios are named {sc['name']!r}")
+        out.append((sc["name"], sc))
+    return out
+
+
+def _writable(path: Path) -> Path:
+    """The output folder, checked before any work (cli._common.output_dir: an unwritable one is an error now)."""
+    from cpt_bringup.cli._common import output_dir
+
+    return output_dir("--out", path)
+
+
+def _cpu_s() -> float:
+    """User + system CPU seconds of this process and its finished workers: the batch's cost whatever
+    else the machine runs (wall time ~ this / cores on an idle machine)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def run(args) -> int:
+    from cpt_bringup.core import benchmark as bm
+    from cpt_bringup.core import montecarlo as mc
+
+    if args.runs < 1:
+        raise CptError(f"--runs {args.runs}: expected at least 1")
+    if args.workers < 1:
+        raise CptError(f"--workers {args.workers}: expected at least 1")
+    check_seed(args.seed)
+    strategies = _strategies(args.strategies)
+    scenarios = _scenarios(args.scenarios, args.sets)
+    out = _writable(Path(args.out or f"runs/benchmark-{time.strftime('%Y%m%d-%H%M%S')}"))
+    cells = []
+    for name, sc in scenarios:
+        for strategy in strategies:
+            cells.append((strategy, name, {**sc, "strategy": strategy}))
+    seeds = mc.mission_seeds(args.seed, args.runs)
+    progress = mc.Progress(len(cells) * args.runs)
+    t0 = time.perf_counter()
+    done, interrupted = bm.run_cells(cells, seeds, args.workers,
+                                     on_result=lambda st, nm, r: progress.update(f"{st} on {nm}: {r['outcome']}"))
+    wall = time.perf_counter() - t0
+    if not done:
+        print("cpt benchmark: interrupted before any mission finished; nothing written", file=sys.stderr)
+        return 130
+    summaries = [bm.cell_summary(st, nm, sc, results, w) for st, nm, sc, results, w in done]
+    meta = {"seed": args.seed, "runs": args.runs, "mission_seeds": "montecarlo.mission_seeds(seed, runs)",
+            "strategies": strategies, "scenarios": [n for n, _ in scenarios], "sets": list(args.sets),
+            "workers": args.workers, "wall_s": wall, "cpu_s": _cpu_s(), "load_average": list(os.getloadavg()),
+            "interrupted": interrupted}
+    files = bm.write_outputs(out, done, summaries, meta)
+    if args.json:
+        print(json.dumps({"cells": [{k: s[k] for k in bm.CELL_KEYS} for s in summaries], **meta}))
+    else:
+        print(bm.markdown_table(summaries))
+        print(f"wall time {wall:.1f} s for {sum(len(c[3]) for c in done)} missions on {args.workers} workers, "
+              f"{meta['cpu_s']:.0f} CPU s (load average {os.getloadavg()[0]:.2f} at the end)")
+        print("wrote " + ", ".join(str(f) for f in files))
+    if interrupted:
+        print(f"cpt benchmark: interrupted; {len(done)} of {len(cells)} cells written (the last one partial)",
+              file=sys.stderr)
+        return 130
+    return 0

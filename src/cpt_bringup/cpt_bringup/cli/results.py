@@ -1,0 +1,83 @@
+"""`cpt results`: run every batch the README quotes, store results/<name>.json, regenerate the README."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from cpt_bringup.errors import CptError
+
+COMMAND = "results"
+HELP = "regenerate every figure the README quotes (results/*.json, figures, the README's marked sections)"
+DESCRIPTION = (
+    "Runs each batch the README quotes (Table I, refined on hold-out seeds, robustness scenarios, the "
+    "plume map on/off, obstacles, the strategy benchmark, the eps_T x N_dec sweep, cpt bench) as the "
+    "cpt command a user would type, stores its summary with the command, seeds, code version and "
+    "machine as results/<name>.json (+ results/<name>.png), and rewrites the README's marked sections "
+    "(<!-- results: NAME --> ... <!-- /results: NAME -->) from results/ only. --render rewrites the "
+    "README without running anything; --check exits 1 when the README and results/ disagree. "
+    "All batches take about an hour on 2 idle cores; --only runs some."
+)
+
+
+def add_arguments(p):
+    p.add_argument("--only", default=None, metavar="A,B,...", help="run only these batches (see --list)")
+    p.add_argument("--list", action="store_true", help="list the batches, their commands and rough times")
+    p.add_argument("--render", action="store_true", help="only rewrite the README from results/ (no runs)")
+    p.add_argument("--check", action="store_true", help="only check that the README matches results/ (exit 1 if not)")
+    p.add_argument("--results", default="results", metavar="DIR", help="results folder (default results/)")
+    p.add_argument("--readme", default="README.md", metavar="FILE", help="README to render (default README.md)")
+
+
+def _readme(path: str) -> tuple[Path, str]:
+    p = Path(path)
+    if not p.is_file():
+        raise CptError(f"--readme {path}: not a file")
+    return p, p.read_text()
+
+
+def run(args) -> int:
+    from cpt_bringup.core import results as R
+
+    if args.list:
+        for b in R.BATCHES:
+            tuned = f"  (tuned on seeds {', '.join(map(str, b.tuned_on))})" if b.tuned_on else ""
+            print(f"{b.name:20s} ~{b.minutes:4.1f} min  {b.command}{tuned}\n{'':20s} {b.what}")
+        print(f"total ~{sum(b.minutes for b in R.BATCHES):.0f} min on 2 idle cores")
+        return 0
+    results_dir = Path(args.results)
+    if results_dir.exists() and not results_dir.is_dir():
+        raise CptError(f"--results {args.results}: not a folder")
+    readme_path, readme = _readme(args.readme)
+    if not (args.render or args.check):
+        batches = R.by_name([n for n in args.only.split(",") if n] if args.only else None)
+        total = sum(b.minutes for b in batches)
+        done_min = 0.0
+        for i, b in enumerate(batches, 1):
+            print(f"cpt results: [{i}/{len(batches)}] {b.name}: {b.command}  (~{b.minutes:.0f} min; "
+                  f"{total - done_min:.0f} min left)", file=sys.stderr, flush=True)
+            path = R.run_batch(b, results_dir)
+            done_min += b.minutes
+            print(f"cpt results: wrote {path}", file=sys.stderr, flush=True)
+    rendered = R.render(readme, R.load_results(results_dir))
+    if args.check:
+        if rendered.text != readme:
+            print(f"cpt results: {readme_path} disagrees with {results_dir}/ in: "
+                  + ", ".join(_changed(readme, rendered.text)) + " (run `cpt results --render`)", file=sys.stderr)
+            return 1
+        print(f"cpt results: {readme_path} matches {results_dir}/ ({len(rendered.sections)} sections"
+              + (f"; no results yet for {', '.join(rendered.missing)}" if rendered.missing else "") + ")")
+        return 0
+    if rendered.text != readme:
+        readme_path.write_text(rendered.text)
+    print(f"cpt results: rendered {len(rendered.sections)} README sections"
+          + (f"; no results yet for {', '.join(rendered.missing)}" if rendered.missing else ""))
+    return 0
+
+
+def _changed(old: str, new: str) -> list[str]:
+    from cpt_bringup.core.results import MARK
+
+    a = {m.group("name"): m.group(0) for m in MARK.finditer(old)}
+    b = {m.group("name"): m.group(0) for m in MARK.finditer(new)}
+    return [k for k in a if a[k] != b.get(k)] or ["(outside the marked sections)"]

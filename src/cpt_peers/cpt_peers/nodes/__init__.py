@@ -1,0 +1,1 @@
+"""Thin rclpy wrappers around cpt_peers.core (each a ``ReportingLayerNode``)."""

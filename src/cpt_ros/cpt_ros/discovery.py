@@ -1,0 +1,53 @@
+"""Host-only ROS discovery by default, for every rclpy context cpt creates (nodes, launcher, tools, tests).
+
+rcl reads the discovery range from the environment when a context is initialised
+(``ROS_AUTOMATIC_DISCOVERY_RANGE``, Jazzy's successor of ``ROS_LOCALHOST_ONLY``); unset, the rmw
+default is SUBNET: Fast DDS then joins its multicast group on every interface and announces the
+participant off the host. cpt defaults to LOCALHOST unless the user chose a range, so nothing joins a
+group or sends a packet outside loopback unless asked (Fast DDS still binds its unicast receivers to
+0.0.0.0 and, for a moment, a socket to each interface's address: measured, nothing is sent on them): ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` opens discovery
+to a vehicle's network, or ``ROS_STATIC_PEERS=<addresses>`` (with cpt's LOCALHOST range) reaches only
+those hosts (README, "On a real vehicle").
+
+Two forms of the one rule: :func:`env` for a child process, :func:`init` for an in-process context.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+
+__all__ = ["DEFAULT_RANGE", "RANGE_VAR", "env", "init", "settings"]
+
+RANGE_VAR = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+#: cpt's default: discovery on this host only
+DEFAULT_RANGE = "LOCALHOST"
+_DOMAIN_VAR = "ROS_DOMAIN_ID"
+
+
+def settings(base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The discovery variables cpt adds to ``base`` (default ``os.environ``): the range, unless the user set
+    one; an explicit ``ROS_LOCALHOST_ONLY`` (deprecated, still honoured by rcl) is the user's choice too."""
+    base = os.environ if base is None else base
+    if base.get(RANGE_VAR) or base.get("ROS_LOCALHOST_ONLY"):
+        return {}
+    return {RANGE_VAR: DEFAULT_RANGE}
+
+
+def env(domain: int | None = None, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Environment for a child process: ``base`` (default ``os.environ``) with cpt's discovery settings
+    and, if given, its ``ROS_DOMAIN_ID``."""
+    out = dict(os.environ if base is None else base)
+    out.update(settings(out))
+    if domain is not None:
+        out[_DOMAIN_VAR] = str(domain)
+    return out
+
+
+def init(**kwargs) -> None:
+    """``rclpy.init(**kwargs)`` with cpt's discovery settings: rcl takes them from this process's
+    environment at init, so they are put there first (an explicit user setting is kept)."""
+    import rclpy
+
+    os.environ.update(settings())
+    rclpy.init(**kwargs)

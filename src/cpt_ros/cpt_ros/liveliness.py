@@ -1,0 +1,57 @@
+"""Which writers of the lockstep chain are alive: the DDS liveliness of a node's subscriptions.
+
+A subscription with ``cpt_ros.qos.COMMANDS`` is told (``SubscriptionEventCallbacks.liveliness``)
+when its writers' lease (``LIVELINESS_LEASE_S``) lapses or is renewed. The participant asserts it
+from its own threads, so a node whose Python is starved of CPU stays alive while a killed or stopped
+one is gone within the lease — unlike the ROS graph (``count_publishers``), which keeps a SIGKILLed
+node's endpoints for ~20 s. ``cpt_ros.lockstep.LockstepGate`` waits for alive inputs.
+
+A reader that has just matched hears the first liveliness assertion only at the writer's next
+renewal; until then a message from the writer within the lease says it is alive (``heard``).
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.event_handler import SubscriptionEventCallbacks
+
+from cpt_ros.qos import LIVELINESS_LEASE_S
+
+__all__ = ["Liveliness", "behind_reporter"]
+
+
+class Liveliness:
+    """``callbacks(name)`` for a subscription, ``heard(name)`` on each of its messages; ``alive(name)``:
+    True while one of its writers is alive."""
+
+    def __init__(self, lease: float = LIVELINESS_LEASE_S):
+        self._alive: dict[str, int] = {}
+        self._heard: dict[str, float] = {}
+        self.lease = lease
+
+    def callbacks(self, name: str) -> SubscriptionEventCallbacks:
+        def changed(info) -> None:
+            self._alive[name] = int(info.alive_count)
+
+        return SubscriptionEventCallbacks(liveliness=changed)
+
+    def heard(self, name: str) -> None:
+        self._heard[name] = time.monotonic()
+
+    def alive(self, name: str) -> bool:
+        if name in self._alive:
+            return self._alive[name] > 0
+        return time.monotonic() - self._heard.get(name, -float("inf")) < self.lease
+
+
+def behind_reporter(node, diag, alive_wait: float):
+    """``LockstepGate``'s ``on_behind`` for a node: count the wait, say it (throttled) with the inputs."""
+    from cpt_ros.wire import from_ns
+
+    def report(k_ns: int, names: list[str], waited: float) -> None:
+        diag.count("lockstep waits for a live input")
+        node.get_logger().warning(f"t={from_ns(k_ns):.2f} s: waiting {waited:.0f} s for {', '.join(names)} "
+                                  f"(alive, behind; up to {alive_wait:g} s)", throttle_duration_sec=5.0)
+
+    return report

@@ -1,0 +1,255 @@
+"""``run_node`` (init -> construct -> spin -> clean shutdown, as ros2/examples), composition
+(``run_nodes``: several nodes on one executor in one process) and the I/O parameters."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from cpt_ros import discovery
+from cpt_ros.node_options import DEFAULT_EXECUTOR, EXECUTOR_ENV, EXECUTORS
+from cpt_ros.params import ParameterError, declare_dataclass
+from cpt_ros.types import IoParams
+
+
+def lean_for_lockstep(node: Node) -> int:
+    """Drop what a lockstep simulation never uses from a node's wait set; returns how many.
+
+    rclpy rebuilds the wait set from every entity on each wake-up, and a lockstep tick wakes every
+    node several times, so entities cost ticks (measured: ~20 % more ticks per second without
+    them). Removed: the QoS-event handlers of the endpoints (every endpoint is cpt's own) and the
+    parameter/type-description services (parameters are frozen at start-up and written in the run
+    folder's params files). Never done outside lockstep: on a vehicle both are worth their cost.
+    """
+    n = 0
+    for endpoint in [*node.publishers, *node.subscriptions]:
+        for h in endpoint.event_handlers:
+            node.remove_waitable(h)
+            h.destroy()
+            n += 1
+        endpoint.event_handlers = []  # so destroy_node does not remove them a second time
+    services = list(node.services)
+    for srv in services:
+        node.destroy_service(srv)
+    return n + len(services)
+
+
+def declare_io_parameters(node: Node) -> IoParams:
+    """Parameters every sensor-driven node has (``cpt_ros.types.IoParams``): timing mode, input QoS,
+    the sensor adapters, the fluorometer's calibration and the sensors' maximum ages."""
+    return declare_dataclass(node, IoParams())
+
+
+def _program() -> str:
+    return os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "cpt node"
+
+
+#: the signals that stop a node; ``cpt launch`` starts its nodes with them blocked, so one that
+#: arrives while the interpreter is still importing waits (pending) until ``run_nodes`` can handle it
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class _StopRequest:
+    """The signal handler of a node process: it only notes the signal. Raising from the handler would
+    interrupt whatever runs — a callback half-way through a publish, or (EventsExecutor) C++ that logs
+    the exception as FATAL; instead the loops (``running``) stop at their next check, at most one spin
+    timeout later."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum, _frame) -> None:
+        if self.signum is None:
+            self.signum = signum
+
+
+STOP = _StopRequest()
+
+
+def running() -> bool:
+    """The loop condition of a node process (``run_nodes``' spin, the simulator's tick loop): False
+    once the context is shut down; raises KeyboardInterrupt once SIGINT/SIGTERM arrived, so the
+    process stops here, between callbacks, and never inside one."""
+    if STOP.signum is not None:
+        raise KeyboardInterrupt
+    return rclpy.ok()
+
+
+def spin_paced(executor, rate: float) -> None:
+    """Spin at most ``rate`` wake-ups per wall second (0 = as messages come), each taking what is
+    ready: a node whose stream subscriptions keep only their newest message then costs the graph
+    a bounded CPU share however fast a lockstep mission runs."""
+    period = 1.0 / rate if rate > 0 else 0.0
+    while running():
+        start = time.monotonic()
+        end = start + (min(0.005, period / 4) if period else 0.2)
+        while running():  # what is ready now, then out
+            executor.spin_once(timeout_sec=max(0.0, end - time.monotonic()))
+            if time.monotonic() >= end:
+                break
+        rest = start + period - time.monotonic()
+        if rest > 0:
+            time.sleep(rest)
+
+
+def _ignore_stop_signals() -> None:
+    if threading.current_thread() is threading.main_thread():
+        for s in STOP_SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+
+
+@dataclass(frozen=True)
+class NodeEntry:
+    """One node of a process: how to build it, and what it does besides being spun.
+
+    ``body(node, executor) -> int`` replaces the plain spin (the simulator runs its own loop; in a
+    composed process that loop spins every node of the process). ``before_shutdown(node)`` runs on
+    SIGINT/SIGTERM while the node can still publish (the arbiter's final hold command).
+    """
+
+    factory: Callable[[], Node]
+    body: Callable | None = None
+    before_shutdown: Callable[[Node], None] | None = None
+
+
+_collected: list[NodeEntry] | None = None
+
+
+@contextlib.contextmanager
+def collect_nodes() -> Iterator[list[NodeEntry]]:
+    """Within this block ``run_node`` records its node instead of running it: how a composed process
+    (``cpt_bringup.composed``) learns what an executable's ``main`` would run, from that ``main`` itself."""
+    global _collected
+    previous, _collected = _collected, []
+    try:
+        yield _collected
+    finally:
+        _collected = previous
+
+
+def run_node(factory: Callable[[], Node], args=None, body: Callable | None = None,
+             before_shutdown: Callable[[Node], None] | None = None) -> int:
+    """init → construct → spin → clean shutdown on SIGINT/SIGTERM; one-line errors, no traceback.
+
+    ``body`` and ``before_shutdown``: ``NodeEntry``. Inside ``collect_nodes`` the node is only recorded.
+    A parameter out of its declared range or unparsable ``--ros-args`` exit 2 with one line.
+    """
+    entry = NodeEntry(factory, body, before_shutdown)
+    if _collected is not None:
+        _collected.append(entry)
+        return 0
+    return run_nodes([entry], args)
+
+
+def make_executor(kind: str | None = None):
+    """The executor of a node process (``cpt_ros.node_options``): rclpy's SingleThreadedExecutor, or
+    with ``CPT_EXECUTOR=events`` (``cpt launch`` sets it in simulation) rclpy's C++ EventsExecutor."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR
+    if kind not in EXECUTORS:
+        raise SystemExit(f"{_program()}: {EXECUTOR_ENV}={kind!r}: expected one of {', '.join(EXECUTORS)}")
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def run_nodes(entries: list[NodeEntry], args=None) -> int:
+    """Run one or more nodes in this process on one executor (ROS 2 composition when several):
+    init, construct each, spin (or the one ``body``), and shut down cleanly on SIGINT/SIGTERM at any
+    moment, with exit 0 and no traceback.
+
+    rclpy's own signal handlers are not installed: they shut the context down from another thread
+    while a callback may still be publishing (``RCLError: publisher's context is invalid``, ``failed to
+    initialize wait set``). Instead SIGINT/SIGTERM are noted (``STOP``) and the spin (or the body's
+    loop, through ``running``) stops at its next check — it wakes at least every 0.2 s, so a signal is
+    handled even when no message arrives — with the context still valid for the ``before_shutdown``
+    hooks. Exit code: the body's, 2 for bad parameters or
+    arguments, else the largest ``exit_code`` attribute a node set (the simulator: 1 if its mission
+    failed).
+    """
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.signals import SignalHandlerOptions
+
+    STOP.signum = None
+    if threading.current_thread() is threading.main_thread():
+        for s in STOP_SIGNALS:
+            signal.signal(s, STOP)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal pending since start-up lands here
+    nodes: list[Node] = []
+    code = 0
+    prof = None
+    try:
+        try:
+            discovery.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except RuntimeError as exc:  # RCLError: e.g. a -p value that is not valid YAML
+            print(f"{_program()}: invalid arguments: {str(exc).splitlines()[0]}", file=sys.stderr)
+            return 2
+        for entry in entries:
+            running()  # stopped while starting: no further node
+            try:
+                nodes.append(entry.factory())
+            except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                raise SystemExit(f"{_program()}: invalid parameters: {exc}") from None
+        bodies = [(e.body, n) for e, n in zip(entries, nodes, strict=True) if e.body is not None]
+        if len(bodies) > 1:
+            raise SystemExit(f"{_program()}: {len(bodies)} nodes with their own loop cannot share one executor")
+        executor = make_executor()
+        for node in nodes:
+            if getattr(node, "lockstep", False):
+                lean_for_lockstep(node)
+            executor.add_node(node)
+        prof_dir = os.environ.get("CPT_PROFILE_DIR")  # developer aid: per-process cProfile dumps
+        if prof_dir:
+            import cProfile
+
+            prof = cProfile.Profile()
+            prof.enable()
+        try:
+            if bodies:
+                body, node = bodies[0]
+                code = body(node, executor)
+            else:
+                while running():
+                    executor.spin_once(timeout_sec=0.2)
+        finally:
+            if prof is not None:
+                prof.disable()
+                name = "+".join(n.get_name() for n in nodes)
+                prof.dump_stats(os.path.join(prof_dir, f"{name}.prof"))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        _ignore_stop_signals()  # one hand-back, not interrupted by a second signal
+        code = max([int(getattr(n, "exit_code", 0) or 0) for n in nodes] + [code])
+        for entry, node in zip(entries, nodes, strict=False):
+            if entry.before_shutdown is not None and node.context.ok():
+                try:
+                    entry.before_shutdown(node)
+                except Exception as exc:  # the shutdown goes on whatever the hook did
+                    print(f"{_program()}: {node.get_name()}: hand-back failed: {exc}", file=sys.stderr)
+    except ParameterError as exc:  # "<param>: <body>", the same body as a scenario's --set gets
+        print(f"{_program()}: invalid parameter {exc.code}", file=sys.stderr)
+        code = 2
+    except SystemExit as exc:
+        if isinstance(exc.code, str):
+            print(exc.code, file=sys.stderr)
+            code = 2
+        else:
+            code = int(exc.code or 0)
+    finally:
+        _ignore_stop_signals()  # nothing interrupts the teardown
+        for node in reversed(nodes):
+            with contextlib.suppress(Exception):
+                node.destroy_node()
+        with contextlib.suppress(Exception):
+            rclpy.try_shutdown()
+    return code

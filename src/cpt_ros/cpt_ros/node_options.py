@@ -1,0 +1,18 @@
+"""How a node process is run, ROS-free (the launcher sets it before any rclpy exists in the child).
+
+``EXECUTOR_ENV`` names the environment variable ``cpt_ros.node.run_nodes`` reads to pick the rclpy
+executor of its process; ``cpt launch --executor`` sets it for every process of a graph.
+"""
+
+EXECUTOR_ENV = "CPT_EXECUTOR"
+#: ``events``: rclpy's C++ EventsExecutor (rclpy.experimental; ~10x less overhead per callback than
+#: the Python SingleThreadedExecutor, measured in ``cpt bench --only graph``); ``single``: the
+#: SingleThreadedExecutor, rclpy's long-standing default
+EXECUTORS = ("events", "single")
+#: a node started by hand (or on a vehicle, ``cpt launch --no-sim``) keeps rclpy's long-standing executor
+DEFAULT_EXECUTOR = "single"
+#: Hz of wall time a live view follows streams at (cpt_viz_node without a recording, the Foxglove
+#: bridge; ``cpt_ros.node.spin_paced``): above a display's refresh, well below what a lockstep mission
+#: at 25x real time publishes (250 Hz of odometry), every message of which it would pay for on a
+#: shared CPU
+VIEW_RATE_HZ = 30.0

@@ -1,0 +1,1 @@
+"""rclpy nodes of cpt_viz."""

@@ -1,0 +1,167 @@
+"""Live injection into a lockstep graph: future stamps, floods, negative speeds, bad quaternions.
+
+While `cpt launch` runs a lockstep mission, a hostile publisher on the same domain injects every
+failure mode of issue 19 into the graph's own topics. Each injected message is one the nodes must
+reject (so a lockstep mission must not change at all): the result must equal the in-process
+runner's (`cpt mission --json`, same seed), every node must survive, and the rejections must be
+counted by reason in /diagnostics. With a flood on top, a loaded machine may starve a node past the
+arbiter's lockstep guard: then the launcher must exit 1 and say so (``degraded_ticks``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy import create_node
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from cpt_bringup import procs
+from cpt_interfaces.msg import Concentration, GuidanceCommand
+from cpt_ros.qos import COMMANDS
+from cpt_ros.wire import ns_to_stamp, quaternion_from_yaw
+
+pytestmark = pytest.mark.graph
+CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # matches the lockstep (reliable) readers
+SEED = 2
+FLOOD = 2  # per round: ~200 messages/s (500/s passed at load 12 and masked 3 ticks at load 15 on 2 cores)
+S = 1_000_000_000
+
+
+def _stamp(msg, ns: int) -> None:
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp(ns)
+
+
+class Injector:
+    """Publishes garbage stamped relative to the simulator's current tick (from /clock)."""
+
+    def __init__(self, ctx):
+        self.node = create_node("cpt_fuzz_injector", context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.tick = None
+        self.node.create_subscription(Clock, "/clock", self._on_clock, QOS)
+        self.diags: dict[str, dict[str, str]] = {}
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QOS)
+        pub = self.node.create_publisher
+        self.odom = pub(Odometry, "/nav/odom", QOS)
+        self.cur = pub(TwistStamped, "/sensors/current", QOS)
+        self.conc = pub(Concentration, "/sensors/fluorometer", QOS)
+        # the lockstep chain's profile (a writer without the liveliness lease does not match its readers)
+        self.cmd = {n: pub(GuidanceCommand, f"/cpt/cmd/{n}", COMMANDS) for n in ("find_plume", "maintain_plume")}
+        self.guidance = pub(GuidanceCommand, "/cpt/guidance", COMMANDS)
+        self.sent = 0
+
+    def _on_clock(self, msg) -> None:
+        self.tick = msg.clock.sec * S + msg.clock.nanosec
+
+    def _on_diag(self, arr) -> None:
+        for st in arr.status:
+            self.diags[st.name] = {kv.key: kv.value for kv in st.values}
+
+    def odometry(self, ns: int, q=None) -> None:
+        o = Odometry()
+        _stamp(o, ns)
+        o.header.frame_id, o.child_frame_id = "map", "base_link"
+        o.pose.pose.position.x, o.pose.pose.position.y = 5.0, 5.0
+        o.pose.pose.orientation.x, o.pose.pose.orientation.y, o.pose.pose.orientation.z, o.pose.pose.orientation.w = (
+            q or quaternion_from_yaw(1.0))
+        self.odom.publish(o)
+
+    def command(self, layer: str, ns: int, heading: float, speed: float) -> None:
+        m = GuidanceCommand(behavior=layer, active=True, heading=heading, speed=speed)
+        _stamp(m, ns)
+        self.cmd[layer].publish(m)
+
+    def round(self, k: int, flood: int) -> None:
+        """One round of every failure mode, around the current tick."""
+        t = self.tick
+        self.odometry(t + 1000 * S)  # far future: used to end the mission (issue 19)
+        self.odometry(t + 5 * S)  # beyond the skew bound
+        self.odometry(t, q=(0.0, 0.0, 1e200, 1e200))  # finite but not a rotation: yaw NaN before
+        c = TwistStamped()
+        _stamp(c, t + 30 * S)
+        c.twist.linear.x = 9.0
+        self.cur.publish(c)
+        self.command("find_plume", t, 1.0, -5.0)  # a finite negative speed reached cpt/guidance before
+        self.command("find_plume", t, math.nan, 2.0)
+        self.command("maintain_plume", t, 0.0, 1e6)  # above the declared range
+        self.command("maintain_plume", t + 1000 * S, 0.5, 2.0)  # valid values, future stamp
+        g = GuidanceCommand(behavior="find_plume", active=True, heading=2.0, speed=0.0)
+        _stamp(g, t + 1000 * S)  # would let the simulator advance without waiting, at speed 0
+        self.guidance.publish(g)
+        for j in range(flood):  # the NaN flood (each message with values no other had)
+            m = Concentration(concentration=math.nan if j % 2 else -math.inf, variance=float(k * 20 + j))
+            _stamp(m, t)
+            self.conc.publish(m)
+        self.sent += 9 + flood
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.002)
+
+
+@pytest.mark.parametrize("flood", [0, FLOOD])
+def test_a_lockstep_mission_under_injection_equals_the_runner(flood, ros_context, ros_domain, tmp_path):
+    """``flood``: NaN fluorometer messages per round (~100 rounds/s) on top of the other injections."""
+    env = procs.ros_env(ros_domain)
+    mission = subprocess.run(CPT + ["mission", "--seed", str(SEED), "--json"], capture_output=True, text=True,
+                             timeout=240, env=env)
+    assert mission.returncode == 0, mission.stderr
+    run = tmp_path / "run"
+    launch = subprocess.Popen(CPT + ["launch", "--seed", str(SEED), "--json", "--domain", str(ros_domain),
+                                     "--run-dir", str(run), "--timeout", "400", "--no-viz"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    inj = Injector(ros_context)
+    try:
+        t0 = time.monotonic()
+        while inj.tick is None:  # the mission has started: inject while it runs
+            assert launch.poll() is None, launch.communicate()[1][-2000:]
+            assert time.monotonic() - t0 < 120, "no /clock from the simulator"
+            inj.spin(0.05)
+        k = 0
+        while launch.poll() is None and k < 400:
+            inj.round(k, flood)
+            inj.spin(0.01)
+            k += 1
+        inj.spin(1.5)  # the last diagnostics
+        out, err = launch.communicate(timeout=400)
+    finally:
+        if launch.poll() is None:
+            procs.stop(launch)
+    assert inj.sent > 1000, f"injected only {inj.sent} messages (the mission ended first)"
+    a, b = json.loads(mission.stdout), json.loads(out)
+    if flood and launch.returncode == 1:
+        # a flood can starve a node of CPU past lockstep_guard on a loaded machine (README "Bad input");
+        # then the mission is not the runner's, and the launcher must say so, never exit 0 with it
+        assert b.get("degraded_ticks", 0) > 0 and "silent inputs masked" in err, err[-3000:]
+        assert "dead_nodes" not in b, b["dead_nodes"]
+    else:
+        assert launch.returncode == 0, err[-3000:]
+        for key in ("outcome", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed"):
+            assert a[key] == b[key], (key, a[key], b[key])
+        assert a["declared"] is not None and math.dist(a["declared"], b["declared"]) <= 1e-9
+    arb = next(v for k_, v in inj.diags.items() if k_.endswith("cpt_arbiter"))
+    fp = next(v for k_, v in inj.diags.items() if k_.endswith("cpt_find_plume"))
+    assert int(arb.get("rejected cpt/cmd/find_plume: negative speed", 0)) > 0, arb
+    assert int(arb.get("rejected cpt/cmd/maintain_plume: speed above the maximum", 0)) > 0, arb
+    assert int(arb.get("rejected cpt/cmd/maintain_plume: stamp ahead of the simulator's clock", 0)) > 0, arb
+    assert int(arb.get("rejected nav/odom: orientation not a unit quaternion", 0)) > 0, arb
+    assert int(fp.get("rejected nav/odom: stamp ahead of the clock", 0)) > 0, fp
+    assert int(fp.get("rejected sensors/current: stamp ahead of the clock", 0)) > 0, fp
+    if flood:
+        assert int(fp.get("rejected sensors/fluorometer: non-finite concentration", 0)) > 0, fp
+    assert not any("backwards" in key for key in fp), fp  # the real stream was never rejected
+    sim = next(v for k_, v in inj.diags.items() if k_.endswith("cpt_sim"))
+    assert int(sim.get("rejected cpt/guidance: stamped ahead of the simulator's clock", 0)) > 0, sim

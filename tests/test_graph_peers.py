@@ -1,0 +1,74 @@
+"""The peer strategies through the node graph: one seed per strategy, graph == runner.
+
+Each strategy's layers are started as nodes from the layer registry (``strategy=<name>``); the
+lockstep graph must give the in-process runner's mission JSON — the declared point to 1e-9 m, every
+time, the LCDP count, the path lengths — so `cpt benchmark` (in-process) measures what the nodes do.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from cpt_bringup import procs
+
+pytestmark = pytest.mark.graph
+CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
+#: candidate seeds per peer; the test takes the first whose in-process mission declares (so the
+#: declaration and the way home cross the wire too) and ends within 500 s
+SEEDS = (4, 5, 2, 6, 7, 8, 3, 1)
+PEERS = ("surge_cast", "surge_spiral", "infotaxis", "particle_filter")
+
+
+def _cpt(args, timeout=300):
+    return subprocess.run(CPT + args, capture_output=True, text=True, timeout=timeout, env=procs.ros_env())
+
+
+def _seed(strategy: str) -> tuple[int, dict]:
+    from cpt_bringup.core.mission import run_mission
+    from cpt_bringup.core.scenario import load_scenario
+
+    sc = load_scenario("paper", [f"strategy={strategy}"])
+    for seed in SEEDS:
+        r = run_mission(sc, seed)
+        if r["declared"] is not None and r["t_mission_s"] is not None and r["t_mission_s"] < 500.0:
+            return seed, r
+    raise AssertionError(f"{strategy}: no seed of {SEEDS} declares and ends within 500 s: pick new ones")
+
+
+@pytest.mark.parametrize("strategy", PEERS)
+def test_peer_strategy_through_the_graph_equals_the_runner(strategy, ros_domain, tmp_path):
+    seed, _ = _seed(strategy)
+    args = ["--seed", str(seed), "--set", f"strategy={strategy}", "--json"]
+    mission = _cpt(["mission", *args])
+    assert mission.returncode == 0, mission.stderr[-2000:]
+    launched = _cpt(["launch", *args, "--run-dir", str(tmp_path / "run"), "--timeout", "250"])
+    assert launched.returncode == 0, launched.stderr[-2000:]
+    assert "Traceback" not in launched.stderr
+    a, b = json.loads(mission.stdout), json.loads(launched.stdout)
+    assert a["strategy"] == b["strategy"] == strategy
+    assert a["outcome"] == b["outcome"]
+    assert a["declared"] is not None and b["declared"] is not None
+    assert math.dist(a["declared"], b["declared"]) <= 1e-9, (a["declared"], b["declared"])
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed", "method", "path_m", "path_total_m"):
+        assert a[key] == b[key], (key, a[key], b[key])
+    run = tmp_path / "run"
+    logs = {p.stem for p in (run / "logs").glob("*.log")}
+    from cpt_bringup.core.layers import layers_for
+    from cpt_bringup.core.scenario import load_scenario
+
+    wanted = {la.name for la in layers_for(load_scenario("paper", [f"strategy={strategy}"]))}
+    # the strategy's nodes, none of the paper's others (and the viz observer, on by default)
+    assert logs == {"sim", "arbiter", "viz", *wanted}, logs
+    arbiter = (run / "params" / "arbiter.yaml").read_text()
+    assert strategy in arbiter
+    declarer = "declare_source" if "declare_source" in wanted else strategy
+    assert "source declared at" in (run / "logs" / f"{declarer}.log").read_text()
+    for pid in json.loads((run / "pids.json").read_text()).values():  # torn down
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)

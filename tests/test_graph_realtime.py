@@ -1,0 +1,33 @@
+"""A free-running graph (`cpt launch --realtime R`): every node on the simulator's /clock, not wall time."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cpt_bringup import procs
+
+pytestmark = pytest.mark.graph
+CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
+
+
+def test_free_running_mission_runs_on_sim_time_and_finds_the_source(ros_domain, tmp_path):
+    """At 10x real time the behaviors' timers, staleness limits and the arbiter's timeouts must follow
+    /clock: on wall time they would tick 10x too slowly and see every sample as stale, and the
+    mission would not declare. Free-running is not lockstep: the path differs from the runner's as soon
+    as one sample lands a tick late (on a loaded machine often), so the check is the outcome."""
+    seed = "2"
+    mission = subprocess.run(CPT + ["mission", "--seed", seed, "--json"], capture_output=True, text=True, timeout=120)
+    ref = json.loads(mission.stdout)
+    p = subprocess.run(CPT + ["launch", "--seed", seed, "--realtime", "10", "--json", "--no-viz", "--domain",
+                              str(ros_domain), "--run-dir", str(tmp_path / "run"), "--timeout", "240"],
+                       capture_output=True, text=True, timeout=300, env=procs.ros_env(ros_domain))
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = json.loads(p.stdout)
+    assert ref["outcome"] == "success" and out["outcome"] == "success", out
+    assert out["error_m"] < 5.0 and out["t_mission_s"] is not None
+    # the mission took sim time t_mission_s in ~t_mission_s / 10 of wall time: the clock ran fast
+    assert out["wall_s"] < out["t_mission_s"] / 3, (out["wall_s"], out["t_mission_s"])

@@ -1,0 +1,158 @@
+"""Issue 19's failure modes, one node at a time: a future stamp, a negative speed, a bad quaternion."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy import create_node
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from cpt_bringup import procs
+from cpt_interfaces.msg import GuidanceCommand
+from cpt_ros.qos import COMMANDS
+from cpt_ros.wire import ns_to_stamp, quaternion_from_yaw
+
+pytestmark = pytest.mark.graph
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+S = 1_000_000_000
+
+
+class Probe:
+    def __init__(self, ctx):
+        self.node = create_node("hardening_probe", context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.guidance: list[GuidanceCommand] = []
+        self.diags: dict[str, dict[str, str]] = {}
+        self.node.create_subscription(GuidanceCommand, "/cpt/guidance", self.guidance.append, QOS)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QOS)
+        self.clock = self.node.create_publisher(Clock, "/clock", QOS)
+        self.odom = self.node.create_publisher(Odometry, "/nav/odom", QOS)
+        self.cmd = self.node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", COMMANDS)
+
+    def _on_diag(self, arr):
+        for st in arr.status:
+            self.diags[st.name] = {kv.key: kv.value for kv in st.values}
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.01)
+
+    def tick(self, ns: int, yaw: float = 0.5) -> None:
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = ns_to_stamp(ns)
+        self.clock.publish(c)
+        self.send_odom(ns, quaternion_from_yaw(yaw))
+
+    def send_odom(self, ns: int, q) -> None:
+        o = Odometry()
+        o.header.stamp.sec, o.header.stamp.nanosec = ns_to_stamp(ns)
+        (o.pose.pose.orientation.x, o.pose.pose.orientation.y, o.pose.pose.orientation.z,
+         o.pose.pose.orientation.w) = q
+        self.odom.publish(o)
+
+    def command(self, ns: int, speed: float = 2.5, heading: float = 1.0) -> None:
+        m = GuidanceCommand(behavior="find_plume", active=True, heading=heading, speed=speed)
+        m.header.stamp.sec, m.header.stamp.nanosec = ns_to_stamp(ns)
+        self.cmd.publish(m)
+
+    def answer(self, ns: int, seconds: float = 10.0) -> GuidanceCommand | None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            got = [g for g in self.guidance if g.header.stamp.sec * S + g.header.stamp.nanosec == ns]
+            if got:
+                return got[-1]
+            self.spin(0.02)
+        return None
+
+
+def test_lockstep_arbiter_takes_its_tick_only_from_the_simulators_clock(ros_context, spawn):
+    """Issue 19: a future-stamped nav/odom became the arbiter's tick; it masked every behavior and sent a
+    safe stop stamped in the future. Now the future stamp is rejected and the next real tick is answered
+    by the behavior; a negative speed and a non-rotation quaternion are rejected and counted too."""
+    p = spawn([procs.executable("cpt_arbiter_node"), "--ros-args", "-p", "inputs:=[find_plume]", "-p", "lockstep:=true",
+               "-p", "reliable_sensors:=true", "-p", "lockstep_guard:=1.0"])
+    pr = Probe(ros_context)
+    t0 = time.monotonic()
+    while pr.odom.get_subscription_count() == 0 or pr.clock.get_subscription_count() == 0 \
+            or pr.cmd.get_subscription_count() == 0:
+        assert time.monotonic() - t0 < 30 and p.poll() is None, "arbiter not up"
+        pr.spin(0.05)
+    pr.spin(0.5)
+    k = 100 * S
+    pr.tick(k)
+    pr.command(k)
+    first = pr.answer(k)
+    assert first is not None and first.behavior == "find_plume" and first.speed == 2.5
+    pr.send_odom(k + 1000 * S, quaternion_from_yaw(0.5))  # the issue's future stamp
+    pr.spin(2.5)  # longer than lockstep_guard: before, the future tick was forced through as a safe stop
+    assert pr.answer(k + 1000 * S, seconds=0.1) is None
+    for j in range(1, 6):
+        tk = k + j * S // 10
+        pr.tick(tk, yaw=0.5)
+        pr.command(tk, speed=-5.0)  # rejected: never reaches cpt/guidance
+        pr.send_odom(tk, (0.0, 0.0, 1e200, 1e200))  # rejected before the gate: not a rotation
+        pr.command(tk + 30 * S)  # far ahead of the clock: rejected, never held
+        pr.command(tk)
+        got = pr.answer(tk)
+        assert got is not None and got.behavior == "find_plume" and got.speed == 2.5, (j, got)
+    assert all(g.speed >= 0.0 for g in pr.guidance)
+    pr.spin(1.5)
+    d = next(v for k_, v in pr.diags.items() if k_.endswith("cpt_arbiter"))
+    assert int(d["rejected nav/odom: stamp ahead of the simulator's clock"]) == 1, d
+    assert int(d["rejected cpt/cmd/find_plume: negative speed"]) == 5, d
+    assert int(d["rejected cpt/cmd/find_plume: stamp ahead of the simulator's clock"]) == 5, d
+    assert int(d["rejected nav/odom: orientation not a unit quaternion"]) == 5, d
+    assert "inputs masked as silent" not in d, d
+
+
+def test_a_future_stamped_odometry_message_does_not_end_a_free_running_behavior(ros_context, spawn):
+    """Issue 19: after one nav/odom stamped 1000 s ahead, a behavior rejected every real message as
+    'stamp went backwards' for the rest of the run. Now it is rejected and counted; real data flows on."""
+    from cpt_bringup.core.layers import by_name
+
+    p = spawn([procs.executable(by_name("find_plume").executable), "--ros-args", "-p", "reliable_sensors:=true"])
+    pr = Probe(ros_context)
+    from geometry_msgs.msg import TwistStamped
+
+    from cpt_interfaces.msg import Concentration
+    cur = pr.node.create_publisher(TwistStamped, "/sensors/current", QOS)
+    conc = pr.node.create_publisher(Concentration, "/sensors/fluorometer", QOS)
+    cmds: list[GuidanceCommand] = []
+    pr.node.create_subscription(GuidanceCommand, "/cpt/cmd/find_plume", cmds.append, QOS)
+    t0 = time.monotonic()
+    while conc.get_subscription_count() == 0 or pr.odom.get_subscription_count() == 0:
+        assert time.monotonic() - t0 < 30 and p.poll() is None
+        pr.spin(0.05)
+    pr.spin(0.3)
+
+    def good(ns=None):
+        ns = ns or pr.node.get_clock().now().nanoseconds
+        pr.send_odom(ns, quaternion_from_yaw(0.0))
+        c = TwistStamped()
+        c.header.stamp.sec, c.header.stamp.nanosec = ns_to_stamp(ns)
+        c.twist.linear.x = 2.0
+        cur.publish(c)
+        m = Concentration(concentration=0.0)
+        m.header.stamp.sec, m.header.stamp.nanosec = ns_to_stamp(ns)
+        conc.publish(m)
+
+    good()
+    pr.spin(0.3)
+    pr.send_odom(pr.node.get_clock().now().nanoseconds + 1000 * S, quaternion_from_yaw(0.0))
+    n_bad = len(cmds)
+    for _ in range(20):
+        good()
+        pr.spin(0.1)
+    pr.spin(1.5)
+    assert p.poll() is None
+    d = next(v for k_, v in pr.diags.items() if k_.endswith("cpt_find_plume"))
+    assert int(d.get("rejected nav/odom: stamp ahead of the clock", 0)) == 1, d
+    assert not any("backwards" in key for key in d), d
+    assert sum(c.active for c in cmds[n_bad:]) >= 10, "Find-Plume stopped bidding after the future stamp"

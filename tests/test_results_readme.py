@@ -1,0 +1,85 @@
+"""The README's results are results/*.json rendered (`cpt results`): a typed-in or stale number fails here."""
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from cpt_bringup.cli.main import main as cpt_main
+from cpt_bringup.core import results as R
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+RESULTS = R.load_results(ROOT / "results")
+
+
+def test_every_results_section_of_the_readme_is_rendered_from_results_files():
+    rendered = R.render(README, RESULTS)
+    assert not rendered.missing, f"no results/ files for README sections {rendered.missing}: run cpt results"
+    assert sorted(rendered.sections) == sorted(R.SECTIONS), "a results section is missing from the README"
+    assert rendered.text == README, "README and results/ disagree: run `cpt results --render` (or `make results`)"
+
+
+def test_each_results_file_says_what_produced_it_and_comes_from_its_batch():
+    assert sorted(RESULTS) == sorted(b.name for b in R.BATCHES)
+    for b in R.BATCHES:
+        doc = RESULTS[b.name]
+        assert doc["command"] == b.command, f"{b.name}: stored from another command than the batch's"
+        assert doc["code_version"] and doc["produced"]
+        assert doc["machine"]["cores"] >= 1 and len(doc["machine"]["load_before"]) == 3
+        if b.figure is not None:
+            assert (ROOT / doc["figure"]).is_file(), doc["figure"]
+
+
+def test_tuned_methods_are_quoted_on_seeds_that_played_no_part_in_tuning():
+    for b in R.BATCHES:
+        if b.tuned_on:
+            s = RESULTS[b.name]["summary"]
+            assert s["seed"] not in b.tuned_on, f"{b.name}: its headline is on a tuning batch"
+    # refined's headline batches are both hold-outs, and the README names the tuning seeds beside them
+    block = README.split("<!-- results: refined -->")[1].split("<!-- /results: refined -->")[0]
+    assert "--seed 7" in block and "--seed 2026" in block and "--seed 11" in block and "--seed 5" in block
+
+
+def test_a_changed_result_changes_the_readme():
+    """The renderer reads the numbers (a README that ignored them would pass the first test forever)."""
+    changed = copy.deepcopy(RESULTS)
+    changed["table1_siz_t"]["summary"]["success"] -= 1
+    changed["obstacles"]["summary"]["collisions"] += 3
+    text = R.render(README, changed).text
+    for name in ("table1", "obstacles"):
+        old = README.split(f"<!-- results: {name} -->")[1]
+        new = text.split(f"<!-- results: {name} -->")[1]
+        assert old != new, name
+
+
+def test_check_exits_1_on_a_stale_readme_and_0_on_the_shipped_one(tmp_path, capsys):
+    assert cpt_main(["results", "--check", "--results", str(ROOT / "results"), "--readme", str(ROOT / "README.md")]) == 0
+    stale = tmp_path / "README.md"
+    stale.write_text(README.replace("<!-- /results: table1 -->", "| typed | by hand |\n<!-- /results: table1 -->"))
+    assert cpt_main(["results", "--check", "--results", str(ROOT / "results"), "--readme", str(stale)]) == 1
+    assert "table1" in capsys.readouterr().err
+
+
+def test_run_batch_stores_the_command_summary_seeds_version_and_machine(tmp_path):
+    b = R.Batch("tiny", "montecarlo", ("montecarlo", "--runs", "2", "--seed", "3", "--workers", "1", "--executor", "pool"), "a test",
+                figure="montecarlo.png")
+    path = R.run_batch(b, tmp_path)
+    doc = json.loads(path.read_text())
+    assert doc["command"] == "cpt montecarlo --runs 2 --seed 3 --workers 1 --executor pool"
+    assert doc["summary"]["runs"] == 2 and doc["summary"]["seed"] == 3
+    assert (tmp_path / "tiny.png").is_file() and doc["figure"] == "results/tiny.png"
+    assert doc["machine"]["cores"] >= 1 and doc["code_version"]
+
+
+def test_a_failing_batch_is_one_line_and_writes_nothing(tmp_path):
+    b = R.Batch("bad", "montecarlo", ("montecarlo", "--runs", "0"), "fails")
+    with pytest.raises(R.CptError, match="exited 2"):
+        R.run_batch(b, tmp_path)
+    assert not (tmp_path / "bad.json").exists()
+
+
+def test_unknown_batch_is_one_line(capsys):
+    assert cpt_main(["results", "--only", "nope", "--readme", str(ROOT / "README.md")]) == 2
+    assert "no such batch" in capsys.readouterr().err
