@@ -20,6 +20,7 @@ import dataclasses
 import json
 import os
 import random
+import signal
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -330,6 +331,9 @@ class Graph:
             if TRACEBACK in text:
                 line = next((ln for ln in reversed(text.splitlines()) if ln.strip() and not ln.startswith(" ")), "")
                 out.append(f"{key} (exit {code}): traceback in {self.logs[key]}: {line[:200]}")
+            elif code == -signal.SIGKILL:
+                out.append(f"{key} (exit {code}): still running {sum(procs.STOP_DEADLINES):g} s after SIGINT, "
+                           f"killed; log {self.logs.get(key)}")
             elif code != 0:
                 out.append(f"{key} (exit {code}): did not stop cleanly; log {self.logs.get(key)}")
         return out
@@ -463,10 +467,9 @@ class Observer:
         out = [f"node {self.namespace.rstrip('/')}/{n}" for n in node_names if (n, self.namespace) not in have]
         for topic, (npub, nsub) in topics.items():
             p, s = self.node.count_publishers(topic), self.node.count_subscribers(topic)
-            if p < npub:
-                out.append(f"{topic}: {p}/{npub} publishers")
-            if s < nsub:
-                out.append(f"{topic}: {s}/{nsub} subscribers")
+            short = [f"{p}/{npub} publishers"] * (p < npub) + [f"{s}/{nsub} subscribers"] * (s < nsub)
+            if short:
+                out.append(f"{topic} ({', '.join(short)})")
         return out
 
     def start_mission(self) -> None:
@@ -520,8 +523,11 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
             if dead := g.dead():
                 raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
             if time.monotonic() - t0 > discovery_timeout:
+                starting = any(m.startswith("node ") for m in missing)
                 raise CptError(f"graph incomplete after {discovery_timeout:.0f} s on domain {domain}: missing "
-                               + ", ".join(missing[:8]) + (" ..." if len(missing) > 8 else ""), 1)
+                               + "; ".join(missing)  # all of it: bounded by the graph's size
+                               + (" (nodes still starting on a loaded machine? raise --discovery-timeout)"
+                                  if starting else ""), 1)
             obs.spin(0.1)
         n_comp = sum(k.startswith("composed") for k in g.procs)
         log(f"graph of {len(names)} nodes{f' ({n_comp} composed process' + 'es' * (n_comp > 1) + ')' if composed else ''}"
@@ -612,7 +618,7 @@ def run_no_sim(scenario: dict, args) -> int:
                 [T.LCDP] if any("lcdp" in la.outputs for la in L.layers_for(scenario)) else [])
             while missing := obs.missing(names, {T.absolute(t, ns): (1, 0) for t in watched}):
                 if time.monotonic() - t0 > args.discovery_timeout:
-                    raise CptError(f"nodes not up after {args.discovery_timeout:.0f} s: {', '.join(missing)}", 1)
+                    raise CptError(f"nodes not up after {args.discovery_timeout:.0f} s: {'; '.join(missing)}", 1)
                 if dead := g.dead():
                     raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
                 obs.spin(0.1)

@@ -79,7 +79,13 @@ def stop(proc: subprocess.Popen, deadlines: tuple[float, float] = (3.0, 2.0)) ->
     return proc.wait()
 
 
-def stop_all(children: list[subprocess.Popen], deadlines: tuple[float, float] = (5.0, 3.0)) -> list[int]:
+#: a node stops in ~0.3 s on an idle machine, but its teardown (DDS participant, rclpy) waits for the
+#: CPU like any work: on 2 cores beside another running graph one took over 8 s (CI, two namespaced
+#: graphs); the deadlines only cost time when a node is that slow, and a kill loses its clean exit
+STOP_DEADLINES = (15.0, 5.0)
+
+
+def stop_all(children: list[subprocess.Popen], deadlines: tuple[float, float] = STOP_DEADLINES) -> list[int]:
     """Stop many children at once: SIGINT to all, wait; SIGTERM to the rest, wait; SIGKILL the rest.
 
     One signal of each kind only: a second SIGINT would interrupt a node's clean shutdown.

@@ -108,11 +108,10 @@ class LayerNode(Node):
         if "scan" in names:
             self.create_subscription(LaserScan, topics.SONAR, self.on_scan, sensor_qos(io))
         if "command" in names:
-            self.create_subscription(GuidanceCommand, topics.GUIDANCE, self.on_guidance, cmd_qos,
-                                     event_callbacks=self.live.callbacks("command"))
+            self.live.subscribe(self, "command", GuidanceCommand, topics.GUIDANCE, self.on_guidance, cmd_qos)
         for n in self.lower:
-            self.create_subscription(GuidanceCommand, topics.cmd(n), lambda m, n=n: self.on_lower(n, m), cmd_qos,
-                                     event_callbacks=self.live.callbacks(f"wanted:{n}"))
+            self.live.subscribe(self, f"wanted:{n}", GuidanceCommand, topics.cmd(n),
+                                lambda m, n=n: self.on_lower(n, m), cmd_qos)
         if "lcdp" in names:
             self.create_subscription(LcdpMsg, topics.LCDP, self.on_lcdp, RELIABLE)
         if self.lockstep and len(gate_inputs) > 1:

@@ -7,7 +7,9 @@ one is gone within the lease — unlike the ROS graph (``count_publishers``), wh
 node's endpoints for ~20 s. ``cpt_ros.lockstep.LockstepGate`` waits for alive inputs.
 
 A reader that has just matched hears the first liveliness assertion only at the writer's next
-renewal; until then a message from the writer within the lease says it is alive (``heard``).
+renewal (measured: up to ~4 s); until then a message from the writer within the lease says it is
+alive (``heard``), and so does a matched writer not yet heard at all: a layer slow on its first tick
+(imports, JIT) at mission start is waited for, not masked.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ class Liveliness:
     def __init__(self, lease: float = LIVELINESS_LEASE_S):
         self._alive: dict[str, int] = {}
         self._heard: dict[str, float] = {}
+        self._subs: dict[str, object] = {}
         self.lease = lease
 
     def callbacks(self, name: str) -> SubscriptionEventCallbacks:
@@ -36,13 +39,22 @@ class Liveliness:
 
         return SubscriptionEventCallbacks(liveliness=changed)
 
+    def subscribe(self, node, name: str, msg_type, topic: str, callback, qos):
+        """``node.create_subscription`` with its liveliness tracked as ``name``."""
+        sub = node.create_subscription(msg_type, topic, callback, qos, event_callbacks=self.callbacks(name))
+        self._subs[name] = sub
+        return sub
+
     def heard(self, name: str) -> None:
         self._heard[name] = time.monotonic()
 
     def alive(self, name: str) -> bool:
         if name in self._alive:
             return self._alive[name] > 0
-        return time.monotonic() - self._heard.get(name, -float("inf")) < self.lease
+        if name in self._heard:
+            return time.monotonic() - self._heard[name] < self.lease
+        sub = self._subs.get(name)
+        return sub is not None and sub.get_publisher_count() > 0
 
 
 def behind_reporter(node, diag, alive_wait: float):

@@ -27,17 +27,24 @@ def lean_for_lockstep(node: Node) -> int:
 
     rclpy rebuilds the wait set from every entity on each wake-up, and a lockstep tick wakes every
     node several times, so entities cost ticks (measured: ~20 % more ticks per second without
-    them). Removed: the QoS-event handlers of the endpoints (every endpoint is cpt's own) and the
+    them). Removed: the QoS-event handlers of the endpoints (every endpoint is cpt's own) but the
+    liveliness ones the lockstep gates ask (``cpt_ros.liveliness``), and the
     parameter/type-description services (parameters are frozen at start-up and written in the run
     folder's params files). Never done outside lockstep: on a vehicle both are worth their cost.
     """
+    from rclpy.event_handler import QoSSubscriptionEventType
+
     n = 0
     for endpoint in [*node.publishers, *node.subscriptions]:
+        kept = []
         for h in endpoint.event_handlers:
+            if h.event_type == QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED:
+                kept.append(h)  # the lockstep waits need it (cpt_ros.liveliness)
+                continue
             node.remove_waitable(h)
             h.destroy()
             n += 1
-        endpoint.event_handlers = []  # so destroy_node does not remove them a second time
+        endpoint.event_handlers = kept  # so destroy_node does not remove the others a second time
     services = list(node.services)
     for srv in services:
         node.destroy_service(srv)

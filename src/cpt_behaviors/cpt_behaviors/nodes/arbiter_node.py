@@ -136,8 +136,8 @@ class ArbiterNode(Node):
         # this process waited for the CPU collapses to its newest command instead of being replayed
         cmd_qos = COMMANDS if self.lockstep else LATEST
         for name in inputs:
-            self.create_subscription(GuidanceCommand, topics.cmd(name), lambda m, n=name: self.on_command(n, m),
-                                     cmd_qos, event_callbacks=self.live.callbacks(topics.cmd(name)))
+            self.live.subscribe(self, topics.cmd(name), GuidanceCommand, topics.cmd(name),
+                                lambda m, n=name: self.on_command(n, m), cmd_qos)
         for name in locks:
             self.create_subscription(Bool, topics.lock(name), lambda m, n=name: self.on_lock(n, m), RELIABLE)
         self.nav = adapter("odom", io)

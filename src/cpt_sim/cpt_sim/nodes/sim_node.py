@@ -103,8 +103,8 @@ class SimNode(Node):
         self.tick_ns = -1  # the newest tick published
         self.started = self.autostart
         self.live = Liveliness()
-        self.create_subscription(GuidanceCommand, topics.GUIDANCE, self.on_guidance,
-                                 COMMANDS if self.lockstep else RELIABLE, event_callbacks=self.live.callbacks("arbiter"))
+        self.live.subscribe(self, "arbiter", GuidanceCommand, topics.GUIDANCE, self.on_guidance,
+                            COMMANDS if self.lockstep else RELIABLE)
         self.create_subscription(PointStamped, topics.DECLARED_SOURCE, self.on_declared, LATCHED)
         self.create_subscription(Header, topics.MISSION_COMPLETE, self.on_complete, LATCHED)
         self.create_subscription(Lcdp, topics.LCDP, self.on_lcdp, RELIABLE)
