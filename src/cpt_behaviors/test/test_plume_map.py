@@ -337,3 +337,19 @@ def test_behavior_waits_for_a_confident_map():
     b = PlumeMapBehavior(PlumeMapBehaviorParams(min_probability=0.99))
     b.step(Sensing(0.0, 30.0, 0.0, 0.0, 2.0, 0.0, 10.0))
     assert not b.step(Sensing(70.0, 60.0, 0.0, 0.0, 2.0, 0.0, 0.0)).active
+
+
+def test_a_map_runs_every_blas_of_its_process_on_one_thread():
+    """numba's np.dot (scipy's OpenBLAS) and numpy's own: one thread each once a map exists, so a
+    tick's small product never waits for a second, busy core (``one_blas_thread``)."""
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, threadpoolctl; from cpt_behaviors.core.plume_map import PlumeMap; PlumeMap(); "
+            "print(json.dumps([(i['filepath'], i['num_threads']) for i in threadpoolctl.threadpool_info() "
+            "if i['user_api'] == 'blas']))")
+    pools = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                      check=True).stdout)
+    assert any("scipy" in path for path, _ in pools) and any("numpy" in path for path, _ in pools), pools
+    assert all(n == 1 for _, n in pools), pools

@@ -127,6 +127,27 @@ class GridInfo(NamedTuple):
     height: int
 
 
+_BLAS_LIMITED = False
+
+
+def one_blas_thread() -> None:
+    """Run this process's BLAS on one thread (once; threadpoolctl).
+
+    A tick's one matrix product (``kn.expected_filaments``, ~2 MFLOP) is far too small to share:
+    with OpenBLAS's default of a thread per core, a mission of refined + the map cost 6.8 s of CPU
+    instead of 0.9 s on this 2-core machine while other work ran (the spare thread spins waiting for
+    a core), and missions are spread over processes anyway. numba's ``np.dot`` calls scipy's
+    OpenBLAS, numpy has its own: scipy's is loaded here so both are limited."""
+    global _BLAS_LIMITED
+    if _BLAS_LIMITED:
+        return
+    import scipy.linalg.cython_blas  # noqa: F401 - the library numba's np.dot calls
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+    _BLAS_LIMITED = True
+
+
 class PlumeMap:
     """HMM plume map: ``update`` once per control tick; maps as (ny, nx) arrays.
 
@@ -143,6 +164,7 @@ class PlumeMap:
     """
 
     def __init__(self, params: PlumeMapParams | None = None, prior: np.ndarray | None = None) -> None:
+        one_blas_thread()
         self.params = p = params or PlumeMapParams()
         self.nx = max(1, math.ceil((p.x_max - p.x_min) / p.cell - 1e-9))
         self.ny = max(1, math.ceil((p.y_max - p.y_min) / p.cell - 1e-9))
