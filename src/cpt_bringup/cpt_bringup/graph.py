@@ -333,10 +333,23 @@ class Graph:
                 out.append(f"{key} (exit {code}): traceback in {self.logs[key]}: {line[:200]}")
             elif code == -signal.SIGKILL:
                 out.append(f"{key} (exit {code}): still running {sum(procs.STOP_DEADLINES):g} s after SIGINT, "
-                           f"killed; log {self.logs.get(key)}")
+                           f"killed{stuck_at(text)}; log {self.logs.get(key)}")
             elif code != 0:
                 out.append(f"{key} (exit {code}): did not stop cleanly; log {self.logs.get(key)}")
         return out
+
+
+def stuck_at(log_text: str) -> str:
+    """Where a killed node's threads were (the stacks it wrote on ``DUMP_SIGNAL``), each thread's
+    three innermost frames, for the one-line fault; '' if it wrote none."""
+    import re
+
+    where = []
+    for block in log_text.split("(most recent call first):")[1:]:
+        frames = re.findall(r'File "([^"]+)", line (\d+) in (\S+)', block)[:3]
+        if frames:
+            where.append(" < ".join(f"{fn} ({os.path.basename(f)}:{ln})" for f, ln, fn in frames))
+    return f"; its threads were in: {' | '.join(where)}" if where else ""
 
 
 class Observer:

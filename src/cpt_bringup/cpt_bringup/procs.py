@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -102,7 +103,15 @@ def stop_all(children: list[subprocess.Popen], deadlines: tuple[float, float] = 
         end = time.monotonic() + wait
         while time.monotonic() < end and any(p.poll() is None for p in alive):
             time.sleep(0.02)
-    for p in children:
+    from cpt_ros.node_options import DUMP_SIGNAL
+
+    stuck = [p for p in children if p.poll() is None]
+    for p in stuck:  # a cpt node writes every thread's stack to its log
+        with contextlib.suppress(ProcessLookupError):
+            p.send_signal(DUMP_SIGNAL)
+    if stuck:
+        time.sleep(0.5)
+    for p in stuck:
         if p.poll() is None:
             p.kill()
     return [p.wait() for p in children]

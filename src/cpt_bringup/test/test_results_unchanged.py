@@ -1,9 +1,12 @@
-"""Refactors must not move results: 80 fixed missions equal the file stored before the architecture change.
+"""Refactors must not move results: 80 fixed missions equal what the code before the architecture change gave.
 
-``tests/data/mission_results_before.json`` was written by ``scripts/mission_results.py`` on the
-commit before "one tick, one registry" (50 paper seeds, 10 obstacles, 10 verify, 10 refined with the
-plume map). Every mission JSON key of that file must be identical (floats bit-for-bit); keys added
-since (``path_m``, ``path_total_m``, ``strategy``) are new information, not a moved result.
+``tests/data/mission_results_before.json`` holds the mission JSONs of the commit before "one tick,
+one registry" (50 paper seeds, 10 obstacles, 10 verify, 10 refined with the plume map) per
+floating-point target (``float_target``: the same code gives other last bits on another CPU, and an
+obstacles mission then another path). Every mission JSON key of this machine's entry must be
+identical (floats bit-for-bit); keys added since (``path_m``, ``path_total_m``, ``strategy``) are new
+information, not a moved result. On a target without an entry the test is skipped and says how to
+add one (``scripts/mission_results.py --add-this-machine`` runs the old commit's code here).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from cpt_bringup.core.mission import run_mission
+from cpt_bringup.core.results import float_target
 from cpt_bringup.core.scenario import load_scenario
 
 BEFORE = Path(__file__).resolve().parents[3] / "tests" / "data" / "mission_results_before.json"
@@ -30,7 +34,12 @@ def _one(key: str) -> tuple[str, dict]:
 
 @pytest.mark.slow
 def test_mission_jsons_of_80_fixed_missions_are_unchanged():
-    before = json.loads(BEFORE.read_text())
+    doc = json.loads(BEFORE.read_text())
+    target = float_target()
+    if target not in doc["targets"]:
+        pytest.skip(f"no results of {doc['before']} for this CPU ({target}; stored: {', '.join(doc['targets'])}): "
+                    "python scripts/mission_results.py --add-this-machine")
+    before = doc["targets"][target]["results"]
     assert len(before) == 80
     with mp.get_context("forkserver").Pool(2) as pool:
         after = dict(pool.map(_one, sorted(before), chunksize=4))

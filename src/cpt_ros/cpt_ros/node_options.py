@@ -4,7 +4,13 @@
 executor of its process; ``cpt launch --executor`` sets it for every process of a graph.
 """
 
+import signal
+
 EXECUTOR_ENV = "CPT_EXECUTOR"
+#: a node process writes the stack of every thread to stderr (its log) on this signal (``faulthandler``,
+#: in C: even a main thread blocked in a DDS call answers); the launcher sends it to a node still
+#: running at the end of its stop deadlines, just before SIGKILL, so the log says where it hung
+DUMP_SIGNAL = signal.SIGUSR1
 #: ``events``: rclpy's C++ EventsExecutor (rclpy.experimental; ~10x less overhead per callback than
 #: the Python SingleThreadedExecutor, measured in ``cpt bench --only graph``); ``single``: the
 #: SingleThreadedExecutor, rclpy's long-standing default

@@ -128,6 +128,18 @@ def code_version(repo: Path | None = None) -> str:
     return f"cpt {cpt_bringup.__version__}"
 
 
+def float_target() -> str:
+    """The code the floating point runs on: numba's LLVM target CPU and numpy's SIMD dispatch level
+    (e.g. ``znver3/X86_V3``). Results are bit-for-bit repeatable within one target; across targets
+    the same mission differs in the last bits (FMA, vector widths, numpy's exp/log), and a mission
+    with obstacles may then take another path."""
+    import llvmlite.binding as llvm
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    levels = [t for t in __cpu_dispatch__ if t.startswith("X86_V") and __cpu_features__.get(t)]
+    return f"{llvm.get_host_cpu_name()}/{max(levels) if levels else 'baseline'}"
+
+
 def machine() -> dict:
     """What produced a figure: cores, CPU, OS, Python (the load is taken around each run)."""
     cpu = None
@@ -138,8 +150,8 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cores": len(os.sched_getaffinity(0)), "cpu": cpu, "platform": platform.platform(),
-            "python": platform.python_version()}
+    return {"cores": len(os.sched_getaffinity(0)), "cpu": cpu, "float_target": float_target(),
+            "platform": platform.platform(), "python": platform.python_version()}
 
 
 # ---------------------------------------------------------------------------------------- running
