@@ -195,12 +195,15 @@ def test_a_runtime_parameter_change_is_refused_with_a_reason(ros_context, spawn)
     ex.add_node(node)
     client = AsyncParameterClient(node, "fp_params")
     assert client.wait_for_services(timeout_sec=30.0)
+    # a first service call waits for the reply path's discovery: seconds under load (two suites at once)
     fut = client.set_parameters([Parameter("speed", value=1.0)])
-    ex.spin_until_future_complete(fut, timeout_sec=10.0)
+    ex.spin_until_future_complete(fut, timeout_sec=60.0)
+    assert fut.done(), "no answer to set_parameters within 60 s"
     (res,) = fut.result().results
     assert not res.successful and "read at start-up" in res.reason
     fut = client.get_parameters(["speed"])
-    ex.spin_until_future_complete(fut, timeout_sec=10.0)
+    ex.spin_until_future_complete(fut, timeout_sec=60.0)
+    assert fut.done(), "no answer to get_parameters within 60 s"
     assert fut.result().values[0].double_value == 2.5  # unchanged: the paper's Find-Plume speed
     node.destroy_node()
 
