@@ -126,3 +126,20 @@ def test_in_its_models_world_infotaxis_finds_the_source_declares_and_goes_home(v
     assert math.hypot(decl.x - 20.0, decl.y) < 3.0, decl
     assert decl.method == "infotaxis" and decl.t < complete
     assert math.hypot(v.x - home.home_x, v.y - home.home_y) <= home.home_radius
+
+
+@pytest.mark.parametrize("cls", ["infotaxis", "particle_filter"])
+def test_model_strategy_params_refuse_an_empty_area_and_a_foreign_part(cls):
+    """Both model-based strategies check their params alike (``encounter.check_model_params``)."""
+    from cpt_peers.core.infotaxis import InfotaxisParams
+    from cpt_peers.core.particle_filter import ParticleFilterParams
+    from cpt_ros.fields import FieldError
+
+    P = InfotaxisParams if cls == "infotaxis" else ParticleFilterParams
+    with pytest.raises(FieldError, match="x_max"):
+        P(x_min=10.0, x_max=10.0)
+    with pytest.raises(FieldError, match="encounter"):
+        P(encounter=object())
+    with pytest.raises(FieldError, match="speed"):
+        P(speed=-1.0)
+    P()

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpt_ros.fields import check, spec
+from cpt_ros.fields import FieldError, check, spec
 
 from . import kernels as kn
 
@@ -86,3 +86,19 @@ def detection_probability(p: EncounterParams, x: float, y: float, sx: np.ndarray
     out = np.empty(sx.shape[0])
     kn.hit_probability(float(x), float(y), sx, sy, *model_constants(p, flow_u, flow_v, dt), out)
     return out
+
+
+def check_model_params(p) -> None:
+    """``__post_init__`` of a model-based strategy's params (infotaxis, the particle filter): its
+    nested params are of their classes, every field is in its bounds, the area is not empty."""
+    from cpt_behaviors.core.declare_source import DeclareSourceParams
+    from cpt_behaviors.core.types import DetectionParams
+
+    for name, cls in (("detection", DetectionParams), ("encounter", EncounterParams), ("home", DeclareSourceParams)):
+        if not isinstance(getattr(p, name), cls):
+            raise FieldError(name, f"{type(getattr(p, name)).__name__} is not a {cls.__name__}", type(p))
+    check(p)
+    for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
+        if not getattr(p, lo) < getattr(p, hi):
+            raise FieldError(hi, f"{getattr(p, hi)!r} is not above {lo} ({getattr(p, lo)!r}); allowed {hi} > {lo}",
+                             type(p))

@@ -38,10 +38,10 @@ from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
 from cpt_behaviors.core.types import Command, DetectionParams, Sensing
 from cpt_declare.core.types import Declaration
-from cpt_ros.fields import FieldError, check, spec
+from cpt_ros.fields import FieldError, spec
 
 from . import kernels as kn
-from .encounter import EncounterParams, detection_probability, model_constants
+from .encounter import EncounterParams, check_model_params, detection_probability, model_constants
 from .reporting import DeclareAndReturn
 
 __all__ = ["Infotaxis", "InfotaxisParams", "entropy"]
@@ -98,20 +98,12 @@ class InfotaxisParams:
     home: DeclareSourceParams = field(default_factory=DeclareSourceParams)
 
     def __post_init__(self):
-        for name, cls in (("detection", DetectionParams), ("encounter", EncounterParams),
-                          ("home", DeclareSourceParams)):
-            if not isinstance(getattr(self, name), cls):
-                raise FieldError(name, f"{type(getattr(self, name)).__name__} is not a {cls.__name__}", type(self))
-        check(self)
+        check_model_params(self)
         _check_grid(self)
 
 
 def _check_grid(p) -> None:
-    """A non-empty area, and a posterior grid that fits in memory (at most 250 000 cells)."""
-    for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
-        if not getattr(p, lo) < getattr(p, hi):
-            raise FieldError(hi, f"{getattr(p, hi)!r} is not above {lo} ({getattr(p, lo)!r}); allowed {hi} > {lo}",
-                             type(p))
+    """A posterior grid that fits in memory (at most 250 000 cells)."""
     cells = round((p.x_max - p.x_min) / p.cell) * round((p.y_max - p.y_min) / p.cell)
     if cells > 250_000:
         raise FieldError("cell", f"{p.cell!r} makes {cells} cells over the area; allowed at most 250000", type(p))

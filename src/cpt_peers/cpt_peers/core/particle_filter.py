@@ -38,9 +38,9 @@ from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
 from cpt_behaviors.core.types import Command, DetectionParams, Sensing
 from cpt_declare.core.types import Declaration
-from cpt_ros.fields import FieldError, check, spec
+from cpt_ros.fields import spec
 
-from .encounter import EncounterParams, detection_probability
+from .encounter import EncounterParams, check_model_params, detection_probability
 from .reporting import DeclareAndReturn
 
 __all__ = ["ParticleFilter", "ParticleFilterParams", "systematic_resample"]
@@ -93,15 +93,7 @@ class ParticleFilterParams:
     home: DeclareSourceParams = field(default_factory=DeclareSourceParams)
 
     def __post_init__(self):
-        for name, cls in (("detection", DetectionParams), ("encounter", EncounterParams),
-                          ("home", DeclareSourceParams)):
-            if not isinstance(getattr(self, name), cls):
-                raise FieldError(name, f"{type(getattr(self, name)).__name__} is not a {cls.__name__}", type(self))
-        check(self)
-        for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
-            if not getattr(self, lo) < getattr(self, hi):
-                raise FieldError(hi, f"{getattr(self, hi)!r} is not above {lo} ({getattr(self, lo)!r}); allowed "
-                                 f"{hi} > {lo}", type(self))
+        check_model_params(self)
 
 
 def systematic_resample(weights: np.ndarray, u0: float) -> np.ndarray:
