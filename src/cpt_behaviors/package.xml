@@ -9,8 +9,6 @@
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-threadpoolctl</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

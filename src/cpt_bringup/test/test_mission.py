@@ -174,3 +174,17 @@ def test_bad_obstacle_spec_is_a_one_line_scenario_error():
 
     with pytest.raises(ScenarioError, match="obstacles"):
         load_scenario("paper", ["obstacles=[{kind: rock, center: [1, 2], radius: -1}]"])
+
+
+def test_a_mission_runs_its_process_blas_on_one_thread():
+    """Every mission (the runner, Monte Carlo workers, sweeps), map or not: one BLAS thread, so no
+    spare thread spins for a busy core (``cpt_ros.blas``); the node processes do it in run_nodes."""
+    import subprocess
+    import sys
+
+    code = ("import json, threadpoolctl; from cpt_bringup.core.mission import Mission; "
+            "from cpt_bringup.core.scenario import load_scenario; Mission(load_scenario('paper', []), 1); "
+            "print(json.dumps([i['num_threads'] for i in threadpoolctl.threadpool_info() if i['user_api'] == 'blas']))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    threads = json.loads(out)
+    assert len(threads) >= 2 and set(threads) == {1}, threads

@@ -18,6 +18,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from cpt_ros import discovery
+from cpt_ros.blas import one_blas_thread
 from cpt_ros.node_options import DEFAULT_EXECUTOR, DUMP_SIGNAL, EXECUTOR_ENV, EXECUTORS
 from cpt_ros.params import ParameterError, declare_dataclass
 from cpt_ros.types import IoParams
@@ -190,6 +191,7 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     STOP.signum = None
+    one_blas_thread()
     if threading.current_thread() is threading.main_thread():
         faulthandler.register(DUMP_SIGNAL, all_threads=True)
         for s in STOP_SIGNALS:

@@ -44,6 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from cpt_ros.blas import one_blas_thread
 from cpt_ros.fields import FieldError, check, spec
 
 from . import plume_map_kernels as kn
@@ -125,27 +126,6 @@ class GridInfo(NamedTuple):
     resolution: float
     width: int
     height: int
-
-
-_BLAS_LIMITED = False
-
-
-def one_blas_thread() -> None:
-    """Run this process's BLAS on one thread (once; threadpoolctl).
-
-    A tick's one matrix product (``kn.expected_filaments``, ~2 MFLOP) is far too small to share:
-    with OpenBLAS's default of a thread per core, a mission of refined + the map cost 6.8 s of CPU
-    instead of 0.9 s on this 2-core machine while other work ran (the spare thread spins waiting for
-    a core), and missions are spread over processes anyway. numba's ``np.dot`` calls scipy's
-    OpenBLAS, numpy has its own: scipy's is loaded here so both are limited."""
-    global _BLAS_LIMITED
-    if _BLAS_LIMITED:
-        return
-    import scipy.linalg.cython_blas  # noqa: F401 - the library numba's np.dot calls
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(limits=1, user_api="blas")
-    _BLAS_LIMITED = True
 
 
 class PlumeMap:

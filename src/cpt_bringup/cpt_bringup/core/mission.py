@@ -25,6 +25,7 @@ from cpt_behaviors.core.arbiter import Arbiter, ArbiterParams
 from cpt_behaviors.core.avoid_obstacle import SonarScan
 from cpt_bringup.core import params as P
 from cpt_bringup.core.layers import declare_method, layers_for
+from cpt_ros.blas import one_blas_thread
 from cpt_ros.types import Command, lower_wish
 from cpt_ros.wire import scan_over_wire, sensing_over_wire
 from cpt_sim.core.pipeline import SimMission, WorldTick
@@ -45,6 +46,7 @@ class Mission:
     """One seeded mission; ``tick()`` advances one control period, ``result()`` scores it."""
 
     def __init__(self, scenario: dict, seed: int, trace: bool = False):
+        one_blas_thread()  # a mission is one process's serial work (cpt_ros.blas)
         self.scenario = scenario
         self.seed = int(seed)
         self.sim = SimMission(P.sim_params(scenario, self.seed))
