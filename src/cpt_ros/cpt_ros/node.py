@@ -193,7 +193,8 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
     STOP.signum = None
     one_blas_thread()
     if threading.current_thread() is threading.main_thread():
-        faulthandler.register(DUMP_SIGNAL, all_threads=True)
+        with contextlib.suppress(OSError, ValueError, AttributeError):  # no stderr file (run in-process)
+            faulthandler.register(DUMP_SIGNAL, all_threads=True)
         for s in STOP_SIGNALS:
             signal.signal(s, STOP)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal pending since start-up lands here
