@@ -199,6 +199,7 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
             signal.signal(s, STOP)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal pending since start-up lands here
     nodes: list[Node] = []
+    executor = None
     code = 0
     prof = None
     try:
@@ -259,6 +260,16 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
             code = int(exc.code or 0)
     finally:
         _ignore_stop_signals()  # nothing interrupts the teardown
+        if executor is not None:
+            # the executor goes first, while its nodes and the context are valid: left to the end of
+            # this frame, the EventsExecutor was destroyed after the context's shutdown and now and
+            # then never returned (a node stuck at exit, its stack dump in run_node; 1 in ~100 launches)
+            with contextlib.suppress(Exception):
+                executor.shutdown(timeout_sec=5.0)
+            for node in nodes:
+                with contextlib.suppress(Exception):
+                    executor.remove_node(node)
+            executor = None
         for node in reversed(nodes):
             with contextlib.suppress(Exception):
                 node.destroy_node()
