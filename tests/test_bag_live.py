@@ -133,9 +133,11 @@ def test_replay_publishes_in_order_with_recorded_qos_and_clock_from_log_time(ros
                              QoSProfile(depth=100))
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
-    player = spawn([procs.executable("cpt"), "replay", str(tmp_path / "r.mcap"), "--rate", "1", "--delay", "3.0"])
+    # --delay: the replay's publishers must have matched this subscriber before the first message (a
+    # fresh-clone suite's first graph tests saw 3 s miss the first three: DDS discovery ran cold)
+    player = spawn([procs.executable("cpt"), "replay", str(tmp_path / "r.mcap"), "--rate", "1", "--delay", "10.0"])
     t0 = time.monotonic()
-    while (player.poll() is None or len(seq) < 50) and time.monotonic() - t0 < 20:
+    while (player.poll() is None or len(seq) < 50) and time.monotonic() - t0 < 40:
         ex.spin_once(timeout_sec=0.02)
         if not offered:
             for info in node.get_publishers_info_by_topic("/cpt/declared_source"):
