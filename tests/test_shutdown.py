@@ -37,7 +37,9 @@ def _graph(tmp: Path, domain: int, composed: bool, monkeypatch) -> G.Graph:
         return out
 
     monkeypatch.setattr(G, "node_parameters", autostart)
-    return G.Graph(scenario, 3, tmp, domain, record=str(tmp / "run.mcap"), composed=composed)
+    # composed: with a live view too (the viz node and the Foxglove bridge in one process)
+    return G.Graph(scenario, 3, tmp, domain, record=str(tmp / "run.mcap"), composed=composed,
+                   foxglove=("127.0.0.1", 0) if composed else None)
 
 
 def _stop_at_random_moments(g: G.Graph, keys: list[str], rng: random.Random, window: float) -> dict[str, str]:
@@ -90,8 +92,9 @@ def test_every_node_stops_cleanly_at_random_moments(ros_domain, tmp_path, monkey
 
 
 def test_composed_process_stops_cleanly_at_random_moments(ros_domain, tmp_path, monkeypatch):
-    """The composed process (every mission node) and its observers, stopped by SIGINT/SIGTERM while
-    starting or mid-mission: exit 0, no traceback (the arbiter's hand-back runs inside it)."""
+    """The composed process (every mission node) and the live view's process (viz + Foxglove bridge),
+    stopped by SIGINT/SIGTERM while starting or mid-mission: exit 0, no traceback (the arbiter's
+    hand-back runs inside it)."""
     seed = int(os.environ.get("CPT_SHUTDOWN_SEED", random.randrange(1 << 30)))
     rng = random.Random(seed)
     print(f"CPT_SHUTDOWN_SEED={seed}")
@@ -99,7 +102,7 @@ def test_composed_process_stops_cleanly_at_random_moments(ros_domain, tmp_path, 
         g = _graph(tmp_path / f"round{round_}", ros_domain, True, monkeypatch)
         assert [k for k, _ in g.units()] == ["composed", "viz", "recorder"]
         try:
-            how = _stop_at_random_moments(g, ["composed"], rng, window=window)
+            how = _stop_at_random_moments(g, ["composed", "viz"], rng, window=window)
         finally:
             codes = g.stop()
         _assert_clean(g, codes, how)

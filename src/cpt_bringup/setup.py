@@ -23,6 +23,7 @@ setup(
             'cpt_relay_node = cpt_bringup.nodes.relay_node:main',
             'cpt_recorder_node = cpt_bringup.nodes.recorder_node:main',
             'cpt_foxglove_bridge_node = cpt_bringup.nodes.foxglove_bridge_node:main',
+            'cpt_live_view_node = cpt_bringup.nodes.live_view_node:main',
             'cpt_composed_node = cpt_bringup.composed:main',
         ],
     },

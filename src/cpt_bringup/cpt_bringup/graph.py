@@ -50,6 +50,9 @@ RECORDER = NodeSpec("recorder", "cpt_recorder_node", "cpt_recorder")
 VERIFIER = NodeSpec("verification", "cpt_source_verification_node", "cpt_source_verification")
 VIZ = NodeSpec("viz", "cpt_viz_node", "cpt_viz")
 FOXGLOVE = NodeSpec("foxglove", "cpt_foxglove_bridge_node", "cpt_foxglove_bridge")
+#: the viz node with the Foxglove bridge as its tap, in one process (``cpt_bringup.nodes.live_view_node``)
+LIVE_VIEW = (VIZ, FOXGLOVE)
+LIVE_VIEW_EXECUTABLE = "cpt_live_view_node"
 #: what Python writes before an uncaught exception: a node that logged one did not stop cleanly
 TRACEBACK = "Traceback (most recent call last)"
 #: observers: nothing waits for them, so they run at a lower CPU priority and take the graph's idle
@@ -226,14 +229,17 @@ class Graph:
         """The processes to start: (key, the nodes it runs). One per node, or composed: the mission's
         nodes in ``processes`` contiguous groups of the spec order (the simulator in the first), each
         observer on its own."""
+        observers = [(s.key, (s,)) for s in self.specs if s.key in OBSERVERS]
+        if set(LIVE_VIEW) <= set(self.specs):  # the live view: the bridge in the viz node's process
+            observers = [(VIZ.key, LIVE_VIEW) if k == VIZ.key else (k, s) for k, s in observers if k != FOXGLOVE.key]
         if not self.composed:
-            return [(s.key, (s,)) for s in self.specs]
+            return [(s.key, (s,)) for s in self.specs if s.key not in OBSERVERS] + observers
         inner = [s for s in self.specs if s.key not in OBSERVERS]
         n = max(1, min(int(self.processes), len(inner)))
         bounds = [round(i * len(inner) / n) for i in range(n + 1)]
         groups = [tuple(inner[bounds[i]:bounds[i + 1]]) for i in range(n)]
         keys = ["composed"] if n == 1 else [f"composed{i}" for i in range(n)]
-        return list(zip(keys, groups, strict=True)) + [(s.key, (s,)) for s in self.specs if s.key in OBSERVERS]
+        return list(zip(keys, groups, strict=True)) + observers
 
     @property
     def sim_unit(self) -> str | None:
@@ -257,7 +263,9 @@ class Graph:
                                   "scenario_yaml": yaml.safe_dump(self.scenario, sort_keys=False)}
         if self.foxglove:
             host, port = self.foxglove
-            params["foxglove"] = {"host": host, "port": int(port), "use_sim_time": self.sim or bool(self.sim_time)}
+            # beside the viz node the bridge takes the mission's time from it (no /clock reader)
+            params["foxglove"] = {"host": host, "port": int(port),
+                                  "use_sim_time": not self.viz and (self.sim or bool(self.sim_time))}
         pfiles = {}
         for spec in self.specs:
             pfile = self.run_dir / "params" / f"{spec.key}.yaml"
@@ -270,7 +278,9 @@ class Graph:
             log = self.run_dir / "logs" / f"{key}.log"
             self.logs[key] = log
             files = [a for s in specs for a in ("--params-file", pfiles[s.key])]
-            if len(specs) == 1 and not key.startswith("composed"):
+            if specs == LIVE_VIEW:
+                args = [procs.executable(LIVE_VIEW_EXECUTABLE), "--ros-args", *files, *remap_args]
+            elif len(specs) == 1 and not key.startswith("composed"):
                 (spec,) = specs
                 args = [procs.executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}", *files,
                         *remap_args]

@@ -125,9 +125,10 @@ class BagWriter:
         """Serialise an rclpy message and append it, adding its topic on first use."""
         from rclpy.serialization import serialize_message
 
+        from cpt_bringup.core.msgtypes import type_name
+
         if topic not in self._channels:
-            mod = type(msg).__module__.split(".")
-            self.add_topic(topic, f"{mod[0]}/msg/{type(msg).__name__}", offered_qos_profiles)
+            self.add_topic(topic, type_name(type(msg)), offered_qos_profiles)
         self.write(topic, serialize_message(msg), log_time, publish_time)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:

@@ -26,6 +26,7 @@ def write_synthetic_bag(path: str | Path, n: int = 50_000) -> int:
 
     from cpt_bringup.bag import BagWriter
     from cpt_bringup.bag import qos as bag_qos
+    from cpt_bringup.core.msgtypes import type_name
     from cpt_interfaces.msg import Concentration, GuidanceCommand, Lcdp
 
     topics = {"/clock": Clock, "/nav/odom": Odometry, "/sensors/current": TwistStamped,
@@ -35,7 +36,7 @@ def write_synthetic_bag(path: str | Path, n: int = 50_000) -> int:
     written = 0
     with BagWriter(path) as w:
         for t, cls in topics.items():
-            w.add_topic(t, f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}", [bag_qos.profile()])
+            w.add_topic(t, type_name(cls), [bag_qos.profile()])
         k = 0
         while written < n:
             t = 0.1 * k

@@ -15,6 +15,11 @@ def split_type_name(name: str) -> tuple[str, str]:
     raise ValueError(f"message type {name!r} is not of the form pkg/msg/Type")
 
 
+def type_name(cls) -> str:
+    """"pkg/msg/Type" of a generated message class (its module is ``pkg.msg._type``)."""
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
 def get_message_class(name: str):
     """Import the Python class of a message type; ValueError with a clear reason if unavailable."""
     pkg, typ = split_type_name(name)

@@ -17,6 +17,12 @@ time publishes odometry and /tf at 250 Hz, and each ``Channel.log`` costs ~0.13 
 machine), which the mission pays on a shared CPU. Latched topics (markers, the declared source) and
 a stream's first message always go; ``--record`` is unaffected (its own subscriptions).
 
+In-process topics (``offer`` / ``feed``): a node in the same process hands the bridge its messages
+itself, so they cross no middleware. ``cpt launch --foxglove`` runs the bridge in the viz node's
+process (``cpt_bringup.nodes.live_view_node``): TF, the markers, the plume and navigation (which the
+viz node reads anyway) reach the clients without a second reader of the simulator's odometry, a
+/clock reader or a process of their own; the time broadcast is then the viz node's mission time.
+
 The Foxglove server calls the listener from its own thread; subscriptions are made and destroyed
 in the ROS executor's thread (``reconcile``), which is what rclpy supports.
 """
@@ -25,7 +31,7 @@ from __future__ import annotations
 
 import threading
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -60,13 +66,14 @@ class _Listener:
 class FoxgloveBridge:
     """Serve the topics ``node`` sees on a Foxglove WebSocket server at ``host:port`` (0 = any free port).
 
-    ``namespace``: only topics under it (e.g. "/auv1"); ``exclude``: topics never served.
+    ``namespace``: only topics under it (e.g. "/auv1"); ``exclude``: topics never served; ``now``:
+    the time (ns) messages are logged at and broadcast (default: the node's clock; 0 = not yet known).
     Raises RuntimeError if the server cannot bind.
     """
 
     def __init__(self, node, host: str = "127.0.0.1", port: int = 8765, namespace: str = "",
                  exclude: Iterable[str] = (), discovery_period: float = 0.5, depth: int = 10,
-                 max_rate: float = DEFAULT_MAX_RATE) -> None:
+                 max_rate: float = DEFAULT_MAX_RATE, now: Callable[[], int] | None = None) -> None:
         import foxglove
         from foxglove.websocket import Capability
 
@@ -83,6 +90,8 @@ class FoxgloveBridge:
         self.subs: dict[str, object] = {}
         self.types: dict[str, str] = {}
         self.skipped: set[str] = set()
+        self.local: set[str] = set()  # fed in-process (``feed``), never subscribed over ROS
+        self.now = now or (lambda: node.get_clock().now().nanoseconds)
         self.sent = 0
         self.throttled = 0
         self.min_gap_ns = int(1e9 / max_rate) if max_rate > 0 else 0
@@ -102,8 +111,6 @@ class FoxgloveBridge:
     # -- channels -----------------------------------------------------------------------------------
     def discover(self) -> list[str]:
         """Advertise newly visible topics (that have a publisher and a type installed here)."""
-        from cpt_bringup.core.msgtypes import get_message_class
-
         added = []
         own = self.node.get_fully_qualified_name()
         for name, types in self.node.get_topic_names_and_types():
@@ -117,23 +124,58 @@ class FoxgloveBridge:
                      if f"{i.node_namespace.rstrip('/')}/{i.node_name}" != own]
             if not infos:
                 continue
-            type_name = schema_mod.normalize_type(types[0])
-            try:
-                get_message_class(type_name)
-                definition = schema_mod.definition(type_name)
-            except (ValueError, BagError) as exc:
-                self.skipped.add(name)
-                self.node.get_logger().warning(f"not serving {name}: {exc}")
-                continue
-            schema = self._foxglove.Schema(name=type_name, encoding="ros2msg", data=definition.encode())
-            self.channels[name] = self._foxglove.Channel(name, schema=schema, message_encoding="cdr",
-                                                         context=self.context)
-            self.types[name] = type_name
             offers = [qos_mod.from_rclpy(i.qos_profile) for i in infos]
-            if all(o["durability"] == "transient_local" for o in offers):
-                self.latched.add(name)
-            added.append(name)
+            if self._advertise(name, schema_mod.normalize_type(types[0]),
+                               all(o["durability"] == "transient_local" for o in offers)):
+                added.append(name)
         return added
+
+    def _advertise(self, name: str, type_name: str, latched: bool) -> bool:
+        from cpt_bringup.core.msgtypes import get_message_class
+
+        try:
+            get_message_class(type_name)
+            definition = schema_mod.definition(type_name)
+        except (ValueError, BagError) as exc:
+            self.skipped.add(name)
+            self.node.get_logger().warning(f"not serving {name}: {exc}")
+            return False
+        schema = self._foxglove.Schema(name=type_name, encoding="ros2msg", data=definition.encode())
+        self.channels[name] = self._foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.context)
+        self.types[name] = type_name
+        if latched:
+            self.latched.add(name)
+        return True
+
+    # -- in-process topics -------------------------------------------------------------------------------
+    def offer(self, topic: str, msg_type, latched: bool = False) -> None:
+        """``topic`` (fully qualified) is produced in this process: advertised now, fed by ``feed``."""
+        from cpt_bringup.core.msgtypes import type_name
+
+        self.local.add(topic)
+        if topic not in self.channels:
+            self._advertise(topic, type_name(msg_type), latched)
+        elif latched:
+            self.latched.add(topic)
+
+    def wants(self, topic: str) -> bool:
+        """A client is subscribed to ``topic``."""
+        return self.wanted[topic] > 0
+
+    def watching(self) -> bool:
+        """Any client is subscribed to anything (so the mission's time is wanted too)."""
+        return any(n > 0 for n in self.wanted.values())
+
+    def feed(self, topic: str, msg) -> None:
+        """An in-process message (an rclpy message object): serialised only if it will be sent or kept."""
+        from rclpy.serialization import serialize_message
+
+        if topic not in self.channels:
+            return
+        if topic in self.latched:
+            self._on_message(topic, serialize_message(msg))
+        elif self.wants(topic) and self._due(topic):
+            self._send(topic, serialize_message(msg))
 
     # -- subscriptions (executor thread) ---------------------------------------------------------------
     def reconcile(self) -> None:
@@ -143,7 +185,7 @@ class FoxgloveBridge:
         with self.lock:
             wanted = {t for t, n in self.wanted.items() if n > 0}
             resend, self.resend = self.resend, set()
-        for topic in wanted - set(self.subs):
+        for topic in wanted - set(self.subs) - self.local:
             if topic not in self.channels:
                 continue
             infos = self.node.get_publishers_info_by_topic(topic)
@@ -159,22 +201,33 @@ class FoxgloveBridge:
             resend.discard(topic)  # a new transient_local subscription gets the latched sample itself
         for topic in set(self.subs) - wanted:
             self.node.destroy_subscription(self.subs.pop(topic))
-        now = self.node.get_clock().now().nanoseconds
+        now = self.now()
         for topic in resend:
             if topic in self.last:
                 self.channels[topic].log(self.last[topic], log_time=now)
-        self.server.broadcast_time(now)
+        if now > 0:
+            self.server.broadcast_time(now)
+
+    def _due(self, topic: str) -> bool:
+        """A stream's message may go now (``max_rate``); counts the ones that may not."""
+        if not self.min_gap_ns:
+            return True
+        now = self._wall.now().nanoseconds
+        if now - self._sent_at.get(topic, -self.min_gap_ns) < self.min_gap_ns:
+            self.throttled += 1
+            return False
+        self._sent_at[topic] = now
+        return True
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if topic in self.latched:
             self.last[topic] = data
-        elif self.min_gap_ns:
-            now = self._wall.now().nanoseconds
-            if now - self._sent_at.get(topic, -self.min_gap_ns) < self.min_gap_ns:
-                self.throttled += 1
-                return
-            self._sent_at[topic] = now
-        self.channels[topic].log(data, log_time=self.node.get_clock().now().nanoseconds)
+        elif not self._due(topic):
+            return
+        self._send(topic, data)
+
+    def _send(self, topic: str, data: bytes) -> None:
+        self.channels[topic].log(data, log_time=self.now())
         self.sent += 1
 
     def close(self) -> None:

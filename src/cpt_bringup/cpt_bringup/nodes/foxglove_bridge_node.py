@@ -17,7 +17,9 @@ from cpt_bringup.foxglove.bridge import FoxgloveBridge
 
 
 class FoxgloveBridgeNode(Node):
-    def __init__(self, **kwargs):
+    """``now``: the bridge's time source (``FoxgloveBridge``); default the node's clock."""
+
+    def __init__(self, now=None, **kwargs):
         super().__init__("cpt_foxglove_bridge", **kwargs)
 
         def param(name, default, description):
@@ -34,7 +36,7 @@ class FoxgloveBridgeNode(Node):
         if (warning := check_host(host)) is not None:
             self.get_logger().warning(warning)
         try:
-            self.bridge = FoxgloveBridge(self, host, port, namespace, exclude, max_rate=max_rate)
+            self.bridge = FoxgloveBridge(self, host, port, namespace, exclude, max_rate=max_rate, now=now)
         except RuntimeError as exc:
             raise SystemExit(f"cpt_foxglove_bridge: cannot serve on {host}:{port}: "
                              f"{str(exc).split(': ', 1)[-1]}") from None

@@ -12,6 +12,10 @@ publishes nothing any layer reads. It reads one sensor, navigation; the cloverle
 are the Reacquire-Plume layer's own (``cpt/plan/<layer>``, published when its phase changes), so
 nothing is computed twice; and it follows navigation only while someone reads TF or the plume, so
 an unwatched view costs the graph nothing per tick.
+
+In-process readers (``add_tap``: the live view's Foxglove server, ``cpt_live_view_node``) get what
+this node publishes, and the navigation it reads, as message objects, with no middleware hop: a tap
+has ``offer(topic, msg_type, latched)``, ``wants(topic)``, ``watching()`` and ``feed(topic, msg)``.
 """
 
 from __future__ import annotations
@@ -48,8 +52,8 @@ SENSOR_FRAMES = ("sonar", "fluorometer")
 
 
 class VizNode(Node):
-    def __init__(self):
-        super().__init__("cpt_viz")
+    def __init__(self, **kwargs):
+        super().__init__("cpt_viz", **kwargs)
         io = declare_io_parameters(self)
         p = self.declare_parameter
 
@@ -93,18 +97,22 @@ class VizNode(Node):
         self.tf_pub = self.create_publisher(TFMessage, topics.TF, TF)
         self._tf = viz_codec.tf_to_msg(0, 0.0, 0.0, 0.0)  # refilled at every tick: no message built per tick
         self.markers_pub = self.create_publisher(MarkerArray, topics.MARKERS, LATCHED)
-        static = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC)
-        static.publish(TFMessage(transforms=[
+        self.static_pub = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC)
+        self.taps: list = []
+        self._static = TFMessage(transforms=[
             viz_codec.transform_to_msg(0, codec.BASE_LINK, viz_codec.CAMERA, q=viz_codec.camera_rotation(camera_tilt)),
-            *(viz_codec.transform_to_msg(0, codec.BASE_LINK, f) for f in SENSOR_FRAMES)]))
+            *(viz_codec.transform_to_msg(0, codec.BASE_LINK, f) for f in SENSOR_FRAMES)])
+        self.static_pub.publish(self._static)
         if self.view is not None:
             self.cloud_pub = self.create_publisher(PointCloud2, topics.SIM_FILAMENTS, VIEW_STREAM)
             self.flow_pub = self.create_publisher(MarkerArray, topics.SIM_FLOW, VIEW_STREAM)
+        self._markers = None
         self._next_cloud = self._next_flow = -math.inf
         self.stamp_ns = 0
         self._published = -1
         # navigation through the node kit's adapter (any vehicle's pose type), with the layers' QoS
         self.nav = adapter("odom", io)
+        self.odom_topic = self.resolve_topic_name(topics.ODOM)
         self.nav_qos = copy.copy(sensor_qos(io))
         # every sample: keep-last 1000, so at its low CPU priority DDS holds the backlog instead of
         # dropping transforms (a keep-last writer never waits for a slow reader); paced: the newest
@@ -125,13 +133,45 @@ class VizNode(Node):
         self.get_logger().info(f"viz ready ({'simulation' if self.view else 'vehicle'}; "
                                f"{'lockstep' if self.lockstep else 'free-running'})")
 
+    # -- in-process readers -------------------------------------------------------------------------------
+    def _streams(self) -> list:
+        return [self.tf_pub] + ([self.cloud_pub, self.flow_pub] if self.view is not None else [])
+
+    def add_tap(self, tap) -> None:
+        """An in-process reader (see the module): offered every topic this node publishes and the
+        navigation it reads; the latched ones (static frames, markers) are fed at once."""
+        for pub in self._streams():
+            tap.offer(pub.topic_name, pub.msg_type, False)
+        for pub in (self.static_pub, self.markers_pub):
+            tap.offer(pub.topic_name, pub.msg_type, True)
+        tap.offer(self.odom_topic, self.nav.msg, False)
+        self.taps.append(tap)
+        tap.feed(self.static_pub.topic_name, self._static)
+        if self._markers is not None:
+            tap.feed(self.markers_pub.topic_name, self._markers)
+
+    def mission_time_ns(self) -> int:
+        """The newest navigation stamp (ns; 0 before the first): the mission's time in any mode."""
+        return self.stamp_ns
+
+    def _readers(self, pub) -> int:
+        return pub.get_subscription_count() + sum(t.wants(pub.topic_name) for t in self.taps)
+
+    def _publish(self, pub, msg) -> None:
+        """To the middleware if anyone there reads it, and to the taps that want it."""
+        if pub.get_subscription_count():
+            pub.publish(msg)
+        for t in self.taps:
+            if t.wants(pub.topic_name):
+                t.feed(pub.topic_name, msg)
+
     # -- the vehicle -------------------------------------------------------------------------------------
     def watch(self) -> None:
-        """Follow navigation only while someone reads what it drives (TF, the plume, the flow): an
-        unwatched view costs the graph no subscription at all; the markers are kept up to date anyway
-        (latched, rare), so a viewer that comes later gets the picture at once."""
-        pubs = [self.tf_pub] + ([self.cloud_pub, self.flow_pub] if self.view is not None else [])
-        watched = any(p.get_subscription_count() for p in pubs)
+        """Follow navigation only while someone reads what it drives (TF, the plume, the flow, or a
+        tap's client: its timeline is the mission's time): an unwatched view costs the graph no
+        subscription at all; the markers are kept up to date anyway (latched, rare), so a viewer that
+        comes later gets the picture at once."""
+        watched = any(p.get_subscription_count() for p in self._streams()) or any(t.watching() for t in self.taps)
         if watched and self.nav_sub is None:
             self.nav_sub = self.create_subscription(self.nav.msg, topics.ODOM, self.on_odom, self.nav_qos)
         elif not watched and self.nav_sub is not None:
@@ -153,10 +193,13 @@ class VizNode(Node):
             self.diag.count("nav/odom stamp went backwards")
             return
         self.stamp_ns = ns
+        for t in self.taps:
+            if t.wants(self.odom_topic):
+                t.feed(self.odom_topic, msg)
         # a view nobody watches is not built (rclpy serialises a message even for no reader): the
         # recorder, a Foxglove client or RViz subscribes, and from then on it is
-        if self.tf_pub.get_subscription_count():
-            self.tf_pub.publish(viz_codec.tf_to_msg(ns, x, y, yaw, self._tf))
+        if self._readers(self.tf_pub):
+            self._publish(self.tf_pub, viz_codec.tf_to_msg(ns, x, y, yaw, self._tf))
             self.diag.count("transforms")
         if self.view is not None:
             self.publish_world(ns)
@@ -168,20 +211,20 @@ class VizNode(Node):
     def publish_world(self, ns: int) -> None:
         """The replica's filaments and flow when their ROS-time period is due and someone reads them."""
         t = from_ns(ns)
-        cloud = self.filament_rate > 0 and t >= self._next_cloud and self.cloud_pub.get_subscription_count() > 0
-        flow = self.flow_rate > 0 and t >= self._next_flow and self.flow_pub.get_subscription_count() > 0
+        cloud = self.filament_rate > 0 and t >= self._next_cloud and self._readers(self.cloud_pub) > 0
+        flow = self.flow_rate > 0 and t >= self._next_flow and self._readers(self.flow_pub) > 0
         if not (cloud or flow):
             return
         self.view.advance_to(t)  # the replica catches up here: unwatched, it is never stepped
         if cloud:
             self._next_cloud = t + 1.0 / self.filament_rate
             fx, fy, c = self.view.filaments()
-            self.cloud_pub.publish(viz_codec.cloud_to_msg(ns, fx, fy, c))
+            self._publish(self.cloud_pub, viz_codec.cloud_to_msg(ns, fx, fy, c))
             self.diag.count("filament clouds")
         if flow:
             self._next_flow = t + 1.0 / self.flow_rate
-            self.flow_pub.publish(viz_codec.flow_arrows_to_msg(ns, *self.view.flow_grid(self.flow_grid),
-                                                               colour=COLOURS["flow"]))
+            self._publish(self.flow_pub, viz_codec.flow_arrows_to_msg(ns, *self.view.flow_grid(self.flow_grid),
+                                                                      colour=COLOURS["flow"]))
 
     # -- the mission's state -----------------------------------------------------------------------------
     def _update(self, changed: bool) -> None:
@@ -218,17 +261,21 @@ class VizNode(Node):
         if self.scene.version == self._published:
             return
         self._published = self.scene.version
-        self.markers_pub.publish(viz_codec.marker_array_to_msg(self.scene.shapes(), self.stamp_ns))
+        self._markers = viz_codec.marker_array_to_msg(self.scene.shapes(), self.stamp_ns)
+        self.markers_pub.publish(self._markers)  # latched: a later reader gets it from the middleware
+        for t in self.taps:
+            t.feed(self.markers_pub.topic_name, self._markers)
         self.diag.count("marker updates")
 
 
-def _spin(node: VizNode, executor) -> int:
+def spin(node: VizNode, executor) -> int:
+    """The node's loop: paced at ``max_rate`` (every node on ``executor`` with it)."""
     spin_paced(executor, node.max_rate)
     return 0
 
 
 def main(args=None) -> int:
-    return run_node(VizNode, args, body=_spin)
+    return run_node(VizNode, args, body=spin)
 
 
 if __name__ == "__main__":
