@@ -52,6 +52,9 @@ SENSOR_DATA = qos_profile_sensor_data
 TF = RELIABLE
 #: /tf_static: tf2_ros's static broadcaster profile (reliable, transient_local, keep-last 1) = LATCHED
 TF_STATIC = LATCHED
+#: what a paced live view reads of a stream (navigation at the view's rate): the newest sample, best
+#: effort, so the writer — the simulator's tick in lockstep — keeps no acknowledgement state for it
+VIEW_INPUT = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 #: the simulation views (filaments, flow arrows): reliable but shallow, a late sample replaces an old
 #: one and a slow viewer never holds 100 point clouds in the publisher's history
 VIEW_STREAM = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

@@ -193,8 +193,12 @@ class FoxgloveBridge:
             # a stream (volatile, one publisher: odometry, /tf, the filaments) keeps its newest message
             # only, so a paced spin (``cpt_ros.node.spin_paced``) takes one per wake-up however fast it goes;
             # a topic many nodes publish (diagnostics) keeps ``depth``
+            # (best effort: the writer keeps no acknowledgement state for a view)
             stream = self.min_gap_ns and len(infos) == 1 and topic not in self.latched
-            request = qos_mod.to_rclpy(qos_mod.adapt_request_to_offers(offers, 1 if stream else self.depth))
+            request = qos_mod.adapt_request_to_offers(offers, 1 if stream else self.depth)
+            if stream:
+                request["reliability"] = "best_effort"
+            request = qos_mod.to_rclpy(request)
             self.subs[topic] = self.node.create_subscription(
                 get_message_class(self.types[topic]), topic, lambda data, t=topic: self._on_message(t, data),
                 request, raw=True, event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))

@@ -41,7 +41,7 @@ from cpt_ros.diagnostics import Diagnostics
 from cpt_ros.node import declare_io_parameters, run_node, spin_paced
 from cpt_ros.node_options import VIEW_RATE_HZ
 from cpt_ros.params import declare_dataclass, freeze_parameters
-from cpt_ros.qos import EVENTS, LATCHED, RELIABLE, TF, TF_STATIC, VIEW_STREAM
+from cpt_ros.qos import EVENTS, LATCHED, RELIABLE, TF, TF_STATIC, VIEW_INPUT, VIEW_STREAM
 from cpt_ros.sensors import UnusableSample, adapter, sensor_qos
 from cpt_ros.wire import from_ns
 from cpt_sim.core.obstacles import parse_obstacles
@@ -113,10 +113,13 @@ class VizNode(Node):
         # navigation through the node kit's adapter (any vehicle's pose type), with the layers' QoS
         self.nav = adapter("odom", io)
         self.odom_topic = self.resolve_topic_name(topics.ODOM)
-        self.nav_qos = copy.copy(sensor_qos(io))
         # every sample: keep-last 1000, so at its low CPU priority DDS holds the backlog instead of
-        # dropping transforms (a keep-last writer never waits for a slow reader); paced: the newest
-        self.nav_qos.depth = max(self.nav_qos.depth, 1000) if self.max_rate == 0 else 1
+        # dropping transforms (a keep-last writer never waits for a slow reader); paced: the newest,
+        # best effort (the writer keeps no state for a view)
+        self.nav_qos = VIEW_INPUT
+        if self.max_rate == 0:
+            self.nav_qos = copy.copy(sensor_qos(io))
+            self.nav_qos.depth = max(self.nav_qos.depth, 1000)
         self.nav_sub = None
         self.watch()
         self.create_timer(0.5, self.watch, clock=Clock(clock_type=ClockType.STEADY_TIME))
