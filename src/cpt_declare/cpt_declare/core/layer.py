@@ -88,7 +88,23 @@ class DeclareAndReturn:
         return self.behavior.mission_complete
 
 
-class DeclareSourceLayer:
+class HomeReports:
+    """The reports of a layer that keeps its ``DeclareAndReturn`` as ``home`` (every layer that declares)."""
+
+    home: DeclareAndReturn
+
+    def pop_declaration(self) -> Declaration | None:
+        return self.home.pop_declaration()
+
+    def pop_mission_complete(self) -> float | None:
+        return self.home.pop_mission_complete()
+
+    @property
+    def mission_complete(self) -> bool:
+        return self.home.mission_complete
+
+
+class DeclareSourceLayer(HomeReports):
     """Declarator + Declare-Source behavior.
 
     Attributes
@@ -122,13 +138,3 @@ class DeclareSourceLayer:
         if decl is not None:
             self.home.latch(decl)
         return decl
-
-    def pop_declaration(self) -> Declaration | None:
-        return self.home.pop_declaration()
-
-    def pop_mission_complete(self) -> float | None:
-        return self.home.pop_mission_complete()
-
-    @property
-    def mission_complete(self) -> bool:
-        return self.home.mission_complete

@@ -37,12 +37,11 @@ import numpy as np
 from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
 from cpt_behaviors.core.types import Command, DetectionParams, Sensing
-from cpt_declare.core.types import Declaration
 from cpt_ros.fields import FieldError, spec
 
 from . import kernels as kn
 from .encounter import EncounterParams, check_model_params, detection_probability, model_constants
-from .reporting import DeclareAndReturn
+from .reporting import DeclareAndReturn, HomeReports
 
 __all__ = ["Infotaxis", "InfotaxisParams", "entropy"]
 
@@ -115,7 +114,7 @@ def entropy(p: np.ndarray) -> float:
     return float(-np.sum(q * np.log(q)))
 
 
-class Infotaxis:
+class Infotaxis(HomeReports):
     """Infotaxis layer: always active; declares by its own rule, then goes home.
 
     Attributes
@@ -247,14 +246,3 @@ class Infotaxis:
         if self._stay:
             return Command(NAME, True, s.yaw, 0.0)
         return Command(NAME, True, heading_to(s.x, s.y, *self._goal), p.speed)
-
-    # -- the reports ----------------------------------------------------------------------------------
-    def pop_declaration(self) -> Declaration | None:
-        return self.home.pop_declaration()
-
-    def pop_mission_complete(self) -> float | None:
-        return self.home.pop_mission_complete()
-
-    @property
-    def mission_complete(self) -> bool:
-        return self.home.mission_complete

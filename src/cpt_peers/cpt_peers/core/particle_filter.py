@@ -37,11 +37,10 @@ import numpy as np
 from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
 from cpt_behaviors.core.types import Command, DetectionParams, Sensing
-from cpt_declare.core.types import Declaration
 from cpt_ros.fields import spec
 
 from .encounter import EncounterParams, check_model_params, detection_probability
-from .reporting import DeclareAndReturn
+from .reporting import DeclareAndReturn, HomeReports
 
 __all__ = ["ParticleFilter", "ParticleFilterParams", "systematic_resample"]
 
@@ -104,7 +103,7 @@ def systematic_resample(weights: np.ndarray, u0: float) -> np.ndarray:
     return np.minimum(np.searchsorted(c, (u0 + np.arange(n)) / n, side="right"), n - 1)
 
 
-class ParticleFilter:
+class ParticleFilter(HomeReports):
     """Particle-filter layer: steers to the estimate after a detection; declares; goes home.
 
     Attributes
@@ -191,14 +190,3 @@ class ParticleFilter:
         mx, my, _ = self._estimate
         self.phase = "to_estimate"
         return Command(NAME, True, heading_to(s.x, s.y, mx, my), p.speed)
-
-    # -- the reports ----------------------------------------------------------------------------------
-    def pop_declaration(self) -> Declaration | None:
-        return self.home.pop_declaration()
-
-    def pop_mission_complete(self) -> float | None:
-        return self.home.pop_mission_complete()
-
-    @property
-    def mission_complete(self) -> bool:
-        return self.home.mission_complete

@@ -10,6 +10,6 @@ runner and the nodes route by name: ``declaration`` (once) and ``mission_complet
 
 from __future__ import annotations
 
-from cpt_declare.core.layer import DeclareAndReturn
+from cpt_declare.core.layer import DeclareAndReturn, HomeReports
 
-__all__ = ["DeclareAndReturn"]
+__all__ = ["DeclareAndReturn", "HomeReports"]
