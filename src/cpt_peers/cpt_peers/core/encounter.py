@@ -34,15 +34,17 @@ the searcher's measured flow, low-passed over ``flow_tau``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from cpt_behaviors.core.declare_source import DeclareSourceParams
+from cpt_behaviors.core.types import DetectionParams
 from cpt_ros.fields import FieldError, check, spec
 
 from . import kernels as kn
 
-__all__ = ["EncounterParams", "detection_probability", "model_constants"]
+__all__ = ["EncounterParams", "ModelSearchParams", "detection_probability", "model_constants"]
 
 
 @dataclass(frozen=True)
@@ -91,9 +93,6 @@ def detection_probability(p: EncounterParams, x: float, y: float, sx: np.ndarray
 def check_model_params(p) -> None:
     """``__post_init__`` of a model-based strategy's params (infotaxis, the particle filter): its
     nested params are of their classes, every field is in its bounds, the area is not empty."""
-    from cpt_behaviors.core.declare_source import DeclareSourceParams
-    from cpt_behaviors.core.types import DetectionParams
-
     for name, cls in (("detection", DetectionParams), ("encounter", EncounterParams), ("home", DeclareSourceParams)):
         if not isinstance(getattr(p, name), cls):
             raise FieldError(name, f"{type(getattr(p, name)).__name__} is not a {cls.__name__}", type(p))
@@ -102,3 +101,34 @@ def check_model_params(p) -> None:
         if not getattr(p, lo) < getattr(p, hi):
             raise FieldError(hi, f"{getattr(p, hi)!r} is not above {lo} ({getattr(p, lo)!r}); allowed {hi} > {lo}",
                              type(p))
+
+
+@dataclass(frozen=True)
+class ModelSearchParams:
+    """What every strategy on this detection model has (infotaxis, the particle filter).
+
+    Attributes
+    ----------
+    detection : the binary detector's threshold (λ is not used: no contact episodes).
+    encounter : the detection model (Vergassola's encounter rate, fitted to the paper's plume).
+    x_min, x_max, y_min, y_max : operating area, m: the prior's support and where the vehicle may go.
+    sample_period : s between two fluorometer samples (1 / sensors.fluorometer.rate; from the scenario).
+    flow_tau : s, low-pass of the measured flow for the model's mean flow. Default 30.0: the mean
+        over about one large-meander period (~31 s), which is what the model describes.
+    speed : m/s. Default 2.0 (the paper's tracing speed).
+    home : the go-home behavior after the declaration (the Declare-Source layer's keys).
+    """
+
+    detection: DetectionParams = field(default_factory=DetectionParams)
+    encounter: EncounterParams = field(default_factory=EncounterParams)
+    x_min: float = spec(0.0, lo=-1e5, hi=1e5, unit="m")
+    x_max: float = spec(100.0, lo=-1e5, hi=1e5, unit="m")
+    y_min: float = spec(-50.0, lo=-1e5, hi=1e5, unit="m")
+    y_max: float = spec(50.0, lo=-1e5, hi=1e5, unit="m")
+    sample_period: float = spec(1.0 / 1.2, lo=0.0, strict=True, hi=1e4, unit="s")
+    flow_tau: float = spec(30.0, lo=0.0, hi=1e4, unit="s")
+    speed: float = spec(2.0, lo=0.0, strict=True, hi=20.0, unit="m/s")
+    home: DeclareSourceParams = field(default_factory=DeclareSourceParams)
+
+    def __post_init__(self):
+        check_model_params(self)

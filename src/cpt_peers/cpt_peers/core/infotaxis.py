@@ -30,17 +30,16 @@ plume finding included, so the strategy has no Find-Plume layer.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
-from cpt_behaviors.core.types import Command, DetectionParams, Sensing
+from cpt_behaviors.core.types import Command, Sensing
 from cpt_ros.fields import FieldError, spec
 
 from . import kernels as kn
-from .encounter import EncounterParams, check_model_params, detection_probability, model_constants
+from .encounter import ModelSearchParams, detection_probability, model_constants
 from .reporting import DeclareAndReturn, HomeReports
 
 __all__ = ["Infotaxis", "InfotaxisParams", "entropy"]
@@ -50,23 +49,16 @@ _MOVES = [(math.cos(k * math.pi / 4.0), math.sin(k * math.pi / 4.0)) for k in ra
 
 
 @dataclass(frozen=True)
-class InfotaxisParams:
-    """Infotaxis.
+class InfotaxisParams(ModelSearchParams):
+    """Infotaxis (the area, the model, the flow filter, the speed and home: ``ModelSearchParams``).
 
     Attributes
     ----------
-    detection : the binary detector's threshold (λ is not used: infotaxis has no contact episodes).
-    encounter : the detection model (Vergassola's encounter rate, fitted to the paper's plume).
-    x_min, x_max, y_min, y_max : operating area, m: the prior's support and where the vehicle may go.
     cell : m, posterior grid cell. Default 2.5: 40 x 40 cells (the plume map's grid), finer than the
         plume's ~3 m width scale λ of the model.
     step : m, the distance to a neighbouring candidate. Default 2.0: one step per fluorometer sample
         at 2 m/s (Vergassola: one move per observation).
     margin : m, candidates closer than this to the area's edge are not taken. Default 2.0.
-    speed : m/s. Default 2.0 (the paper's tracing speed).
-    sample_period : s between two fluorometer samples (1 / sensors.fluorometer.rate; from the scenario).
-    flow_tau : s, low-pass of the measured flow for the model's mean flow. Default 30.0: the mean
-        over about one large-meander period (~31 s), which is what the model describes.
     declare_mass : the posterior mass within ``declare_radius`` of the most likely cell that
         declares. Default 0.8 (32 missions, batch seed 99: 0.6 -> 11, 0.8 -> 15 successes; the
         misses are spurious declarations either way, see ``encounter``).
@@ -76,28 +68,17 @@ class InfotaxisParams:
         plume meandered over the vehicle) peaks the posterior at the vehicle for a few samples,
         the misses that follow dissolve it; at the source the hits go on (Vergassola's search ends
         when the searcher is at the source).
-    home : the go-home behavior after the declaration (the Declare-Source layer's keys).
     """
 
-    detection: DetectionParams = field(default_factory=DetectionParams)
-    encounter: EncounterParams = field(default_factory=EncounterParams)
-    x_min: float = spec(0.0, lo=-1e5, hi=1e5, unit="m")
-    x_max: float = spec(100.0, lo=-1e5, hi=1e5, unit="m")
-    y_min: float = spec(-50.0, lo=-1e5, hi=1e5, unit="m")
-    y_max: float = spec(50.0, lo=-1e5, hi=1e5, unit="m")
     cell: float = spec(2.5, lo=0.1, hi=100.0, unit="m")
     step: float = spec(2.0, lo=0.0, strict=True, hi=100.0, unit="m")
     margin: float = spec(2.0, lo=0.0, hi=1000.0, unit="m")
-    speed: float = spec(2.0, lo=0.0, strict=True, hi=20.0, unit="m/s")
-    sample_period: float = spec(1.0 / 1.2, lo=0.0, strict=True, hi=1e4, unit="s")
-    flow_tau: float = spec(30.0, lo=0.0, hi=1e4, unit="s")
     declare_mass: float = spec(0.8, lo=0.0, strict=True, hi=1.0)
     declare_radius: float = spec(3.0, lo=0.0, strict=True, hi=1000.0, unit="m")
     declare_samples: int = spec(20, lo=1, hi=1000000)
-    home: DeclareSourceParams = field(default_factory=DeclareSourceParams)
 
     def __post_init__(self):
-        check_model_params(self)
+        super().__post_init__()
         _check_grid(self)
 
 

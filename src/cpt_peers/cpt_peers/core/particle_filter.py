@@ -30,16 +30,15 @@ resample identically.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from cpt_behaviors.core.declare_source import DeclareSourceParams
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
-from cpt_behaviors.core.types import Command, DetectionParams, Sensing
+from cpt_behaviors.core.types import Command, Sensing
 from cpt_ros.fields import spec
 
-from .encounter import EncounterParams, check_model_params, detection_probability
+from .encounter import ModelSearchParams, detection_probability
 from .reporting import DeclareAndReturn, HomeReports
 
 __all__ = ["ParticleFilter", "ParticleFilterParams", "systematic_resample"]
@@ -48,51 +47,32 @@ NAME = "particle_filter"
 
 
 @dataclass(frozen=True)
-class ParticleFilterParams:
-    """Particle-filter source estimation.
+class ParticleFilterParams(ModelSearchParams):
+    """Particle-filter source estimation (the area, the model, the flow filter, the speed and home:
+    ``ModelSearchParams``).
 
     Attributes
     ----------
-    detection : the binary detector's threshold.
-    encounter : the detection model (as infotaxis').
-    x_min, x_max, y_min, y_max : operating area, m: the prior's support.
     n_particles : N. Default 2000: ~1.3 particles per m² near a 30 x 30 m posterior, 0.2 over the
         whole area at the start.
     seed : the filter's generator seed (resampling and jitter). Default 0.
     resample_ess : resample when the effective sample size falls below this fraction of N. Default 0.5.
     jitter : m, std of the regularisation noise after resampling. Default 0.5: a fifth of the
         plume's width scale, so the cloud can still shrink below the declaration spread.
-    sample_period : s between two fluorometer samples (1 / sensors.fluorometer.rate; from the scenario).
-    flow_tau : s, low-pass of the measured flow for the model's mean flow. Default 30.0 (as infotaxis).
-    speed : m/s towards the estimate. Default 2.0 (the paper's tracing speed).
     lost_s : s without a detection after which Find-Plume takes over. Default 60.0 (as
         Reacquire-Plume's cloverleaf).
     declare_spread : m, declare when the cloud's largest standard deviation is at most this. Default 1.5.
     min_detections : detections needed before a declaration. Default 5: one or two hits leave a
         line of hypotheses up-flow that resampling can shrink by chance.
-    home : the go-home behavior after the declaration (the Declare-Source layer's keys).
     """
 
-    detection: DetectionParams = field(default_factory=DetectionParams)
-    encounter: EncounterParams = field(default_factory=EncounterParams)
-    x_min: float = spec(0.0, lo=-1e5, hi=1e5, unit="m")
-    x_max: float = spec(100.0, lo=-1e5, hi=1e5, unit="m")
-    y_min: float = spec(-50.0, lo=-1e5, hi=1e5, unit="m")
-    y_max: float = spec(50.0, lo=-1e5, hi=1e5, unit="m")
     n_particles: int = spec(2000, lo=10, hi=1000000)
     seed: int = spec(0, lo=0, hi=4294967295)
     resample_ess: float = spec(0.5, lo=0.0, strict=True, hi=1.0)
     jitter: float = spec(0.5, lo=0.0, hi=100.0, unit="m")
-    sample_period: float = spec(1.0 / 1.2, lo=0.0, strict=True, hi=1e4, unit="s")
-    flow_tau: float = spec(30.0, lo=0.0, hi=1e4, unit="s")
-    speed: float = spec(2.0, lo=0.0, strict=True, hi=20.0, unit="m/s")
     lost_s: float = spec(60.0, lo=0.0, strict=True, hi=1e6, unit="s")
     declare_spread: float = spec(1.5, lo=0.0, strict=True, hi=1000.0, unit="m")
     min_detections: int = spec(5, lo=1, hi=1000000)
-    home: DeclareSourceParams = field(default_factory=DeclareSourceParams)
-
-    def __post_init__(self):
-        check_model_params(self)
 
 
 def systematic_resample(weights: np.ndarray, u0: float) -> np.ndarray:
