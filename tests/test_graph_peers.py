@@ -47,7 +47,7 @@ def test_peer_strategy_through_the_graph_equals_the_runner(strategy, ros_domain,
     args = ["--seed", str(seed), "--set", f"strategy={strategy}", "--json"]
     mission = _cpt(["mission", *args])
     assert mission.returncode == 0, mission.stderr[-2000:]
-    launched = _cpt(["launch", *args, "--run-dir", str(tmp_path / "run"), "--timeout", "250"])
+    launched = _cpt(["launch", *args, "--domain", str(ros_domain), "--run-dir", str(tmp_path / "run"), "--timeout", "250"])
     assert launched.returncode == 0, launched.stderr[-2000:]
     assert "Traceback" not in launched.stderr
     a, b = json.loads(mission.stdout), json.loads(launched.stdout)

@@ -32,10 +32,12 @@ VEHICLE_SETS = [
     "sensors.fluorometer.gain=1000",  # volts -> concentration units: 1 mV per unit above the 0.05 V dark offset
     "sensors.fluorometer.rate=1", "sensors.current.rate=1", "sensors.nav.rate=10",
     "behaviors.threshold=10",  # 5 sigma of the 2-unit background noise
-    # the 1 Hz sensors keep their derived maximum age (3.0 s). The 10 Hz odometry's (0.75 s) and the
-    # arbiter's command timeout (0.5 s) are 94 and 62 ms of wall time at 8x: on a shared 2-core machine
-    # the nodes' scheduling jitter alone exceeds them (README: raise both with the clock's rate)
-    "sensors.max_age.odom=2.0", "mission.command_timeout=2.0",
+    # the derived maximum ages (1 Hz sensors 3.0 s, 10 Hz odometry 0.75 s) and the arbiter's command
+    # timeout (0.5 s) are 375, 94 and 62 ms of wall time at 8x: on a shared 2-core machine the nodes'
+    # scheduling alone exceeds them (README: raise them with the clock's rate). 4.0 s = 500 ms of wall
+    # time; 2.0 s gave 2 stale ticks with a second `make test` running beside this one (load ~8)
+    "sensors.max_age.odom=4.0", "sensors.max_age.current=4.0", "sensors.max_age.fluorometer=4.0",
+    "mission.command_timeout=4.0",
 ]
 REMAPS = ["/nav/odom:=/auv/odom", "/sensors/current:=/auv/current", "/sensors/fluorometer:=/auv/fluorometer"]
 LAYER_NODES = ("cpt_find_plume", "cpt_maintain_plume", "cpt_reacquire_plume", "cpt_declare_source", "cpt_geofence")

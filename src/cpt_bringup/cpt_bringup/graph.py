@@ -16,15 +16,20 @@ Foxglove bridge, recorder) stay processes of their own at a low CPU priority.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import json
 import os
 import random
 import signal
 import subprocess
+import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import yaml
 
@@ -161,14 +166,49 @@ def node_parameters(scenario: dict, seed: int, lockstep: bool, realtime: float, 
     return out
 
 
-def pick_domain(rng: random.Random | None = None) -> int:
-    """A fresh ROS domain for a simulated graph (1..100; tests use 110+), avoiding the caller's own."""
+#: one lock file per launcher domain: a domain is a graph's while its launcher holds the lock, so
+#: launches side by side on one machine (a user's, a test suite's) never draw the same one
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "cpt-launch-domains"
+
+
+def pick_domain(rng: random.Random | None = None) -> tuple[int, IO | None]:
+    """A fresh ROS domain for a simulated graph (1..100; tests use 110+), avoiding the caller's own
+    and any another launcher on this machine holds; returns it with its lock file (close it when the
+    graph is down; None if the lock folder is unusable: then the pick is only random)."""
     rng = rng or random.Random(int.from_bytes(os.urandom(4), "little"))
     own = os.environ.get("ROS_DOMAIN_ID")
-    while True:
-        d = rng.randint(1, 100)
-        if str(d) != own:
-            return d
+    domains = [d for d in range(1, 101) if str(d) != own]
+    rng.shuffle(domains)
+    try:
+        DOMAIN_LOCKS.mkdir(exist_ok=True)
+    except OSError:
+        return domains[0], None
+    for d in domains:
+        try:
+            fh = open(DOMAIN_LOCKS / f"{d}.lock", "w")  # noqa: SIM115 - held while the graph runs
+        except OSError:
+            return d, None
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        return d, fh
+    raise CptError(f"every launcher ROS domain 1..100 is in use on this machine ({DOMAIN_LOCKS}); pass --domain", 1)
+
+
+@contextlib.contextmanager
+def claimed_domain(domain: int | None) -> Iterator[int]:
+    """``domain``, or a fresh one (``pick_domain``) held until the block ends."""
+    if domain is not None:
+        yield domain
+        return
+    domain, lock = pick_domain()
+    try:
+        yield domain
+    finally:
+        if lock is not None:
+            lock.close()
 
 
 @dataclass
@@ -522,78 +562,78 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
     """
     run_dir = run_dir or Path("runs") / f"launch-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     run_dir.mkdir(parents=True, exist_ok=True)
-    domain = pick_domain() if domain is None else domain
-    if record:
-        _check_bag_path(record)
-    if foxglove:
-        from cpt_bringup.foxglove import check_port
-
-        check_port(*foxglove)
-    g = Graph(scenario, seed, run_dir, domain, lockstep, realtime, True, list(remaps or []), discovery_timeout,
-              record, namespace, viz=viz, foxglove=foxglove, composed=composed, processes=processes,
-              executor=executor)
-    obs = None
-    dead: list[str] = []
-    try:
-        g.start()
-        obs = Observer(domain, namespace=namespace)
-        t0 = time.monotonic()
-        names = [s.name for s in g.specs]
-        while True:
-            missing = obs.missing(names, g.expected_topics())
-            if not missing:
-                break
-            if dead := g.dead():
-                raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
-            if time.monotonic() - t0 > discovery_timeout:
-                starting = any(m.startswith("node ") for m in missing)
-                raise CptError(f"graph incomplete after {discovery_timeout:.0f} s on domain {domain}: missing "
-                               + "; ".join(missing)  # all of it: bounded by the graph's size
-                               + (" (nodes still starting on a loaded machine? raise --discovery-timeout)"
-                                  if starting else ""), 1)
-            obs.spin(0.1)
-        n_comp = sum(k.startswith("composed") for k in g.procs)
-        log(f"graph of {len(names)} nodes{f' ({n_comp} composed process' + 'es' * (n_comp > 1) + ')' if composed else ''}"
-            f" up on ROS_DOMAIN_ID={domain}"
-            f"{' in namespace ' + g.fq_namespace if namespace else ''} in {time.monotonic() - t0:.1f} s; "
-            f"mission starts ({'lockstep' if lockstep else f'free-running x{realtime:g}'})")
-        if foxglove:
-            log(f"Foxglove WebSocket: ws://{foxglove[0]}:{foxglove[1]} (layout: docs/foxglove/cpt.json)")
-        t_start = time.monotonic()
-        obs.start_mission()
-        limit = mission_timeout if mission_timeout is not None else float("inf")
-        reported: set[str] = set()
-        while obs.result is None:
-            obs.spin(0.1)
-            for k in g.dead():
-                if k == g.sim_unit:
-                    obs.spin(0.5)  # it may have published its result just before exiting
-                    if obs.result is None:
-                        raise CptError("the simulator died: " + g.describe_death(k), 1)
-                elif k not in reported:
-                    # the arbiter masks a dead behavior; the mission goes on, the exit code reports it
-                    reported.add(k)
-                    log(f"node died mid-mission: {g.describe_death(k)}")
-            if time.monotonic() - t_start > limit:
-                raise CptError(f"mission did not finish within {limit:.0f} s of wall time", 1)
-        result = dict(obs.result)
-        result.setdefault("method", L.declare_method(scenario))  # as `cpt mission --json`
-        result.setdefault("strategy", scenario.get("strategy", "paper"))
-        result["wall_s"] = time.monotonic() - t_start
+    with claimed_domain(domain) as domain:
         if record:
-            obs.spin(0.3)  # the recorder's last messages (result, final diagnostics)
-            result["bag"] = str(record)
-        dead = g.dead()
-        if dead:
-            result["dead_nodes"] = [g.describe_death(k) for k in dead]
-    finally:
-        if obs is not None:
-            obs.close()
-        codes = g.stop()
-    if failed := g.faults(codes, skip=tuple(dead)):
-        result["failed_nodes"] = failed
-    (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
-    return result, run_dir
+            _check_bag_path(record)
+        if foxglove:
+            from cpt_bringup.foxglove import check_port
+
+            check_port(*foxglove)
+        g = Graph(scenario, seed, run_dir, domain, lockstep, realtime, True, list(remaps or []), discovery_timeout,
+                  record, namespace, viz=viz, foxglove=foxglove, composed=composed, processes=processes,
+                  executor=executor)
+        obs = None
+        dead: list[str] = []
+        try:
+            g.start()
+            obs = Observer(domain, namespace=namespace)
+            t0 = time.monotonic()
+            names = [s.name for s in g.specs]
+            while True:
+                missing = obs.missing(names, g.expected_topics())
+                if not missing:
+                    break
+                if dead := g.dead():
+                    raise CptError("node died during start-up: " + "; ".join(g.describe_death(k) for k in dead), 1)
+                if time.monotonic() - t0 > discovery_timeout:
+                    starting = any(m.startswith("node ") for m in missing)
+                    raise CptError(f"graph incomplete after {discovery_timeout:.0f} s on domain {domain}: missing "
+                                   + "; ".join(missing)  # all of it: bounded by the graph's size
+                                   + (" (nodes still starting on a loaded machine? raise --discovery-timeout)"
+                                      if starting else ""), 1)
+                obs.spin(0.1)
+            n_comp = sum(k.startswith("composed") for k in g.procs)
+            log(f"graph of {len(names)} nodes{f' ({n_comp} composed process' + 'es' * (n_comp > 1) + ')' if composed else ''}"
+                f" up on ROS_DOMAIN_ID={domain}"
+                f"{' in namespace ' + g.fq_namespace if namespace else ''} in {time.monotonic() - t0:.1f} s; "
+                f"mission starts ({'lockstep' if lockstep else f'free-running x{realtime:g}'})")
+            if foxglove:
+                log(f"Foxglove WebSocket: ws://{foxglove[0]}:{foxglove[1]} (layout: docs/foxglove/cpt.json)")
+            t_start = time.monotonic()
+            obs.start_mission()
+            limit = mission_timeout if mission_timeout is not None else float("inf")
+            reported: set[str] = set()
+            while obs.result is None:
+                obs.spin(0.1)
+                for k in g.dead():
+                    if k == g.sim_unit:
+                        obs.spin(0.5)  # it may have published its result just before exiting
+                        if obs.result is None:
+                            raise CptError("the simulator died: " + g.describe_death(k), 1)
+                    elif k not in reported:
+                        # the arbiter masks a dead behavior; the mission goes on, the exit code reports it
+                        reported.add(k)
+                        log(f"node died mid-mission: {g.describe_death(k)}")
+                if time.monotonic() - t_start > limit:
+                    raise CptError(f"mission did not finish within {limit:.0f} s of wall time", 1)
+            result = dict(obs.result)
+            result.setdefault("method", L.declare_method(scenario))  # as `cpt mission --json`
+            result.setdefault("strategy", scenario.get("strategy", "paper"))
+            result["wall_s"] = time.monotonic() - t_start
+            if record:
+                obs.spin(0.3)  # the recorder's last messages (result, final diagnostics)
+                result["bag"] = str(record)
+            dead = g.dead()
+            if dead:
+                result["dead_nodes"] = [g.describe_death(k) for k in dead]
+        finally:
+            if obs is not None:
+                obs.close()
+            codes = g.stop()
+        if failed := g.faults(codes, skip=tuple(dead)):
+            result["failed_nodes"] = failed
+        (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+        return result, run_dir
 
 
 def _check_bag_path(path: str) -> None:
