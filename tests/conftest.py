@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import itertools
 import os
 import subprocess
@@ -11,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from cpt_bringup.procs import try_lock
 from cpt_ros import discovery
 
 _counter = itertools.count()
@@ -32,13 +32,9 @@ def _claim_domain():
     for i in range(120):
         domain = 110 + (start + 7 * i) % 120
         assert 110 <= domain <= 229  # never the launcher's 1..100, never past Fast DDS's 232
-        fh = open(_LOCKS / f"{domain}.lock", "w")  # noqa: SIM115 - held for the claim's lifetime
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.close()
-            continue
-        return domain, fh
+        fh = try_lock(_LOCKS / f"{domain}.lock")
+        if fh is not None:
+            return domain, fh
     raise RuntimeError(f"every test ROS domain 110..229 is held ({_LOCKS}): too many test runs at once")
 
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
 import json
 import os
 import random
@@ -185,15 +184,11 @@ def pick_domain(rng: random.Random | None = None) -> tuple[int, IO | None]:
         return domains[0], None
     for d in domains:
         try:
-            fh = open(DOMAIN_LOCKS / f"{d}.lock", "w")  # noqa: SIM115 - held while the graph runs
+            fh = procs.try_lock(DOMAIN_LOCKS / f"{d}.lock")
         except OSError:
             return d, None
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        return d, fh
+        if fh is not None:
+            return d, fh
     raise CptError(f"every launcher ROS domain 1..100 is in use on this machine ({DOMAIN_LOCKS}); pass --domain", 1)
 
 

@@ -3,12 +3,27 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import shutil
 import signal
 import subprocess
 import sys
 from pathlib import Path
+from typing import IO
+
+
+def try_lock(path: Path) -> IO | None:
+    """The open file ``path`` holding an exclusive lock (released when closed, or when this process
+    ends), or None if another process holds it: how launchers and test runs on one machine share
+    the ROS domains without meeting. OSError if the file cannot be opened."""
+    fh = open(path, "w")  # noqa: SIM115 - the caller holds it
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        return None
+    return fh
 
 
 def executable(name: str) -> str:
