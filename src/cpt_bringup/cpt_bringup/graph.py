@@ -172,7 +172,7 @@ DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "cpt-launch-domains"
 
 def pick_domain(rng: random.Random | None = None) -> tuple[int, IO | None]:
     """A fresh ROS domain for a simulated graph (1..100; tests use 110+), avoiding the caller's own
-    and any another launcher on this machine holds; returns it with its lock file (close it when the
+    and any that another launcher on this machine holds; returns it with its lock file (close it when the
     graph is down; None if the lock folder is unusable: then the pick is only random)."""
     rng = rng or random.Random(int.from_bytes(os.urandom(4), "little"))
     own = os.environ.get("ROS_DOMAIN_ID")
@@ -547,7 +547,8 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
     """Launch the simulated graph, run one mission, tear down; return (mission JSON, run folder).
 
     ``viz``: start cpt_viz_node (TF, markers, the plume); ``foxglove``: (host, port) of a Foxglove
-    WebSocket server (cpt_foxglove_bridge_node) serving the graph's topics. Both only observe.
+    WebSocket server serving the graph's topics (with ``viz``, in the viz node's process:
+    cpt_live_view_node; else cpt_foxglove_bridge_node). Both only observe.
     ``composed``: the mission's nodes in ``processes`` composed processes (``cpt_bringup.composed``);
     ``executor``: every process's rclpy executor (``cpt_ros.node_options.EXECUTORS``).
 
