@@ -37,10 +37,12 @@ def test_a_held_domain_is_never_drawn_and_is_free_again_once_released(tmp_path, 
 
 def test_claims_side_by_side_differ_and_a_given_domain_is_not_claimed(tmp_path, monkeypatch):
     monkeypatch.setattr(G, "DOMAIN_LOCKS", tmp_path)
-    with G.claimed_domain(None) as a, G.claimed_domain(None) as b, G.claimed_domain(5) as c:
-        assert a != b and 1 <= a <= 100 and 1 <= b <= 100 and c == 5
-        assert not (tmp_path / "5.lock").exists()
-    assert len(list(tmp_path.iterdir())) == 2
+    with G.claimed_domain(None) as a, G.claimed_domain(None) as b:
+        assert a != b and 1 <= a <= 100 and 1 <= b <= 100
+        given = next(d for d in range(1, 101) if d not in (a, b))
+        with G.claimed_domain(given) as c:
+            assert c == given
+            assert sorted(f.name for f in tmp_path.iterdir()) == sorted([f"{a}.lock", f"{b}.lock"])
 
 
 def test_an_unusable_lock_folder_still_gives_a_domain(tmp_path, monkeypatch):
