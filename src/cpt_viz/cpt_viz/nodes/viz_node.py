@@ -164,9 +164,13 @@ class VizNode(Node):
         """To the middleware if anyone there reads it, and to the taps that want it."""
         if pub.get_subscription_count():
             pub.publish(msg)
+        self._feed(pub.topic_name, msg)
+
+    def _feed(self, topic: str, msg) -> None:
+        """To the taps that want ``topic``."""
         for t in self.taps:
-            if t.wants(pub.topic_name):
-                t.feed(pub.topic_name, msg)
+            if t.wants(topic):
+                t.feed(topic, msg)
 
     # -- the vehicle -------------------------------------------------------------------------------------
     def watch(self) -> None:
@@ -196,9 +200,7 @@ class VizNode(Node):
             self.diag.count("nav/odom stamp went backwards")
             return
         self.stamp_ns = ns
-        for t in self.taps:
-            if t.wants(self.odom_topic):
-                t.feed(self.odom_topic, msg)
+        self._feed(self.odom_topic, msg)
         # a view nobody watches is not built (rclpy serialises a message even for no reader): the
         # recorder, a Foxglove client or RViz subscribes, and from then on it is
         if self._readers(self.tf_pub):
