@@ -117,6 +117,69 @@ def _ignore_stop_signals() -> None:
             signal.signal(s, signal.SIG_IGN)
 
 
+#: seconds the teardown of a node process may take before the process writes its threads' stacks
+#: and exits (1) on its own (``faulthandler``'s C thread: it runs even while C++ holds the GIL): a
+#: node must never outlive its stop, holding a vehicle's topics, whatever the middleware does. Below
+#: the launcher's first stop deadline (``cpt_bringup.procs.STOP_DEADLINES``), so the launcher sees it
+TEARDOWN_LIMIT_S = 10.0
+
+
+@contextlib.contextmanager
+def teardown_watchdog() -> Iterator[None]:
+    """Around the destruction of a process's nodes: the process ends (exit 1, its stacks in its log)
+    if that takes longer than ``TEARDOWN_LIMIT_S``. No-op without a real stderr (run in-process)."""
+    armed = False
+    with contextlib.suppress(OSError, ValueError, AttributeError, RuntimeError):
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+        armed = True
+    try:
+        yield
+    finally:
+        if armed:
+            faulthandler.cancel_dump_traceback_later()
+
+
+def keep_participant(context=None) -> Node | None:
+    """A hidden node with no endpoints that holds this process's DDS participant until the process
+    ends (``end_node_process``); None if it cannot be made (the process then shuts down as usual).
+
+    Why: Fast DDS 2.14 (the Jazzy wheels) can deadlock while it destroys a participant, which rmw
+    does when a process's last node is destroyed. ``DomainParticipant::set_listener(nullptr)`` takes
+    the participant's mutex and waits for the discovery callbacks in progress, in a loop that never
+    lets the mutex go (its condition-variable wait until ``time_point::max()`` returns at once in
+    that build); a callback in progress needs that mutex to finish. So a process whose participant
+    is destroyed while a peer's endpoint removal is being handled never exits — every node of a graph
+    stops, and removes its endpoints, at the same moment. Found with gdb on nodes stuck at exit
+    (about one graph teardown in 100 on two loaded cores), and made certain by holding a discovery
+    callback open across that call (``src/cpt_ros/test/test_teardown.py``).
+
+    ``use_global_arguments=False``: the process's ``-r __node:=...`` must not rename it.
+    """
+    from rclpy.parameter import Parameter
+
+    try:
+        return rclpy.create_node(f"_cpt_participant_{os.getpid()}", context=context, use_global_arguments=False,
+                                 enable_rosout=False, start_parameter_services=False,
+                                 parameter_overrides=[Parameter("start_type_description_service", value=False)])
+    except Exception:  # noqa: BLE001 - the ordinary shutdown is the fallback
+        return None
+
+
+def end_node_process(code: int) -> None:
+    """End a node process whose nodes are destroyed without destroying its DDS participant
+    (``keep_participant``): flush what the process wrote, then ``os._exit``. The nodes' endpoints and
+    graph entries left the graph with their nodes; peers drop the participant itself when its lease
+    runs out, as they do for a process that was killed."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    with contextlib.suppress(Exception):  # and C's stdio buffers (rcutils, Fast DDS logging)
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    os._exit(int(code) & 0xFF)
+
+
 @dataclass(frozen=True)
 class NodeEntry:
     """One node of a process: how to build it, and what it does besides being spun.
@@ -173,7 +236,7 @@ def make_executor(kind: str | None = None):
     return SingleThreadedExecutor()
 
 
-def run_nodes(entries: list[NodeEntry], args=None) -> int:
+def run_nodes(entries: list[NodeEntry], args=None, end_process: bool = True) -> int:
     """Run one or more nodes in this process on one executor (ROS 2 composition when several):
     init, construct each, spin (or the one ``body``), and shut down cleanly on SIGINT/SIGTERM at any
     moment, with exit 0 and no traceback.
@@ -186,6 +249,10 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
     hooks. Exit code: the body's, 2 for bad parameters or
     arguments, else the largest ``exit_code`` attribute a node set (the simulator: 1 if its mission
     failed).
+
+    ``end_process``: the process ends here once its nodes are destroyed, without destroying its DDS
+    participant (``keep_participant``: Fast DDS can deadlock there), so this returns only when the
+    process could not start (or with ``end_process=False``, for a caller that goes on).
     """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.signals import SignalHandlerOptions
@@ -199,7 +266,7 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
             signal.signal(s, STOP)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal pending since start-up lands here
     nodes: list[Node] = []
-    executor = None
+    executor = keeper = None
     code = 0
     prof = None
     try:
@@ -208,6 +275,7 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
         except RuntimeError as exc:  # RCLError: e.g. a -p value that is not valid YAML
             print(f"{_program()}: invalid arguments: {str(exc).splitlines()[0]}", file=sys.stderr)
             return 2
+        keeper = keep_participant() if end_process else None
         for entry in entries:
             running()  # stopped while starting: no further node
             try:
@@ -260,19 +328,22 @@ def run_nodes(entries: list[NodeEntry], args=None) -> int:
             code = int(exc.code or 0)
     finally:
         _ignore_stop_signals()  # nothing interrupts the teardown
-        if executor is not None:
-            # the executor goes first, while its nodes and the context are valid: left to the end of
-            # this frame, the EventsExecutor was destroyed after the context's shutdown and now and
-            # then never returned (a node stuck at exit, its stack dump in run_node; 1 in ~100 launches)
-            with contextlib.suppress(Exception):
-                executor.shutdown(timeout_sec=5.0)
-            for node in nodes:
+        with teardown_watchdog():
+            if executor is not None:
+                # the executor goes first, while its nodes and the context are valid: left to the end of
+                # this frame, the EventsExecutor was destroyed after the context's shutdown and now and
+                # then never returned (a node stuck at exit, its stack dump in run_node; 1 in ~100 launches)
                 with contextlib.suppress(Exception):
-                    executor.remove_node(node)
-            executor = None
-        for node in reversed(nodes):
-            with contextlib.suppress(Exception):
-                node.destroy_node()
+                    executor.shutdown(timeout_sec=5.0)
+                for node in nodes:
+                    with contextlib.suppress(Exception):
+                        executor.remove_node(node)
+                executor = None
+            for node in reversed(nodes):
+                with contextlib.suppress(Exception):
+                    node.destroy_node()
+        if keeper is not None and sys.exc_info()[1] is None:  # not while a traceback is on its way out
+            end_node_process(code)  # the participant is never destroyed: keep_participant says why
         with contextlib.suppress(Exception):
             rclpy.try_shutdown()
     return code

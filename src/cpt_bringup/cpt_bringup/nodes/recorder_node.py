@@ -19,6 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 from cpt_bringup.bag.recorder import DEPTH, Recorder
 from cpt_bringup.bag.writer import SCENARIO_METADATA, BagWriter
 from cpt_ros import discovery
+from cpt_ros.node import end_node_process, keep_participant, teardown_watchdog
 
 
 class RecorderNode(Node):
@@ -107,7 +108,9 @@ def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -
 
 
 def main(args=None, parameter_overrides: list[Parameter] | None = None, duration: float | None = None) -> int:
+    """The recorder's process: it ends as every node process does (``cpt_ros.node.keep_participant``)."""
     discovery.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    keeper = keep_participant()
     node = None
     try:
         node = RecorderNode(parameter_overrides=parameter_overrides or [])
@@ -115,7 +118,10 @@ def main(args=None, parameter_overrides: list[Parameter] | None = None, duration
     finally:
         if node is not None:
             node.close()
-            node.destroy_node()
+            with teardown_watchdog():
+                node.destroy_node()
+        if keeper is not None and sys.exc_info()[1] is None:  # not while a traceback is on its way out
+            end_node_process(0)
         rclpy.try_shutdown()
     return 0
 

@@ -1,0 +1,159 @@
+"""How a node process ends (``cpt_ros.node``): never stuck in Fast DDS's participant destruction, its
+nodes gone from the graph at once, and never longer than ``TEARDOWN_LIMIT_S`` whatever happens."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+import rclpy
+
+from cpt_ros import discovery
+
+#: a node process with a few endpoints that ends through run_node, as every cpt node does
+NODE = textwrap.dedent("""
+    import sys
+    from rclpy.node import Node
+    from std_msgs.msg import String
+    from cpt_ros.node import run_node
+
+    class Few(Node):
+        def __init__(self):
+            super().__init__(sys.argv[1])
+            self.pubs = [self.create_publisher(String, f"t{i}", 10) for i in range(3)]
+            self.subs = [self.create_subscription(String, f"t{i}", lambda m: None, 10) for i in range(3)]
+
+    sys.exit(run_node(Few))
+""")
+
+#: LD_PRELOAD shim (test only): once rmw destroys the process's participant, hold the next discovery
+#: callback open inside Fast DDS — the moment at which Fast DDS 2.14's set_listener(nullptr) deadlocks
+SHIM = r"""
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <unistd.h>
+#define CB "_ZN19ParticipantListener22on_publisher_discoveryEPN8eprosima7fastdds3dds17DomainParticipantEONS0_8fastrtps4rtps19WriterDiscoveryInfoE"
+#define DP "_ZN23rmw_fastrtps_shared_cpp19destroy_participantEP21CustomParticipantInfo"
+static volatile int armed = 0, holding = 0, done = 0;
+static void *lib(void) { return dlopen("librmw_fastrtps_shared_cpp.so", RTLD_NOW | RTLD_NOLOAD); }
+void _ZN19ParticipantListener22on_publisher_discoveryEPN8eprosima7fastdds3dds17DomainParticipantEONS0_8fastrtps4rtps19WriterDiscoveryInfoE(void *s, void *p, void *i) {
+  static void (*orig)(void *, void *, void *) = 0;
+  if (!orig) orig = (void (*)(void *, void *, void *))dlsym(lib(), CB);
+  if (armed && !done) { done = 1; holding = 1; usleep(2000000); }
+  orig(s, p, i);
+}
+int _ZN23rmw_fastrtps_shared_cpp19destroy_participantEP21CustomParticipantInfo(void *info) {
+  static int (*orig)(void *) = 0;
+  if (!orig) orig = (int (*)(void *))dlsym(lib(), DP);
+  char path[80];
+  snprintf(path, sizeof path, "%s/participant_destroyed_%d", getenv("SHIM_DIR"), getpid());
+  armed = 1;
+  close(open(path, O_CREAT | O_WRONLY, 0644));
+  for (int k = 0; k < 800 && !holding; k++) usleep(10000);
+  return orig(info);
+}
+"""
+
+
+def _start(name: str, domain: int, **env) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", NODE, name], env=discovery.env(domain, {**os.environ, **env}),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc to build the LD_PRELOAD shim")
+def test_a_node_stopped_while_a_peer_leaves_exits_at_once(tmp_path, ros_domain):
+    """Two node processes stop together and one's discovery callback is in progress when its DDS
+    participant would be destroyed. With the participant destroyed, Fast DDS 2.14 never returns
+    (checked: 5 of 5 runs stuck until the watchdog); cpt's node processes end without destroying it."""
+    shim = tmp_path / "shim.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-x", "c", "-", "-o", str(shim), "-ldl"], input=SHIM,
+                   text=True, check=True)
+    peer = _start("peer", ros_domain)
+    node = _start("held", ros_domain, LD_PRELOAD=str(shim), SHIM_DIR=str(tmp_path))
+    try:
+        time.sleep(4.0)  # discovered each other
+        assert node.poll() is None and peer.poll() is None
+        node.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        while node.poll() is None and not list(tmp_path.glob("participant_destroyed_*")) \
+                and time.monotonic() - t0 < 5.0:
+            time.sleep(0.02)
+        peer.send_signal(signal.SIGINT)  # its endpoints leave: a discovery callback in `node`
+        node.wait(timeout=30)
+        took = time.monotonic() - t0
+    finally:
+        for p in (node, peer):
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    err = node.stderr.read()
+    assert node.returncode == 0, err
+    assert "Timeout" not in err
+    assert took < 8.0, f"{took:.1f} s to stop"
+    assert not list(tmp_path.glob("participant_destroyed_*")), "the participant was destroyed"
+
+
+def test_a_stopped_node_leaves_the_graph_at_once_and_its_participant_is_hidden(ros_context, ros_domain):
+    """The node's own graph entry goes with its nodes (rmw publishes it), so peers see it leave at
+    once; what stays until the participant's lease runs out is a hidden (``_``) node only."""
+    node = _start("leaving", ros_domain)
+    watcher = rclpy.create_node("watcher", context=ros_context)
+    try:
+        def names():
+            return {n for n, _ in watcher.get_node_names_and_namespaces()}
+
+        t0 = time.monotonic()
+        while "leaving" not in names() and time.monotonic() - t0 < 20:
+            time.sleep(0.1)
+        assert "leaving" in names()
+        assert f"_cpt_participant_{node.pid}" in names()
+        node.send_signal(signal.SIGINT)
+        assert node.wait(timeout=20) == 0, node.stderr.read()
+        t1 = time.monotonic()
+        while "leaving" in names() and time.monotonic() - t1 < 5:
+            time.sleep(0.05)
+        assert "leaving" not in names(), "the stopped node is still in the graph"
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()
+        watcher.destroy_node()
+
+
+def test_a_teardown_stuck_past_its_limit_ends_the_process_with_its_stacks():
+    """A teardown that never returns: the process writes where its threads were and exits 1 after
+    the limit, instead of staying up."""
+    code = textwrap.dedent("""
+        import time
+        from cpt_ros import node
+        node.TEARDOWN_LIMIT_S = 0.5
+        with node.teardown_watchdog():
+            time.sleep(30)
+    """)
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 1
+    assert "Timeout" in proc.stderr and "most recent call first" in proc.stderr
+
+
+def test_a_teardown_within_its_limit_leaves_no_watchdog_behind():
+    code = textwrap.dedent("""
+        import time
+        from cpt_ros import node
+        node.TEARDOWN_LIMIT_S = 0.5
+        with node.teardown_watchdog():
+            pass
+        time.sleep(1.5)
+        print("alive")
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "alive"
