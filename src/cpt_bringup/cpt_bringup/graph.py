@@ -379,8 +379,8 @@ class Graph:
             elif code == -signal.SIGKILL:
                 out.append(f"{key} (exit {code}): still running {sum(procs.STOP_DEADLINES):g} s after SIGINT, "
                            f"killed{stuck_at(text)}; log {self.logs.get(key)}")
-            elif code != 0:
-                out.append(f"{key} (exit {code}): did not stop cleanly; log {self.logs.get(key)}")
+            elif code != 0:  # e.g. its teardown watchdog (cpt_ros.node.TEARDOWN_LIMIT_S): where it was stuck
+                out.append(f"{key} (exit {code}): did not stop cleanly{stuck_at(text)}; log {self.logs.get(key)}")
         return out
 
 
