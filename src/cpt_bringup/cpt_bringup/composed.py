@@ -71,6 +71,7 @@ def parse(argv: list[str]) -> list[tuple[str, str]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    own_command_line = argv is None  # the process is ours to end (cpt_ros.node.run_nodes)
     argv = list(sys.argv if argv is None else argv)
     try:
         entries = entries_for(parse(argv))
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         raise
     from cpt_ros.node import run_nodes
 
-    return run_nodes(entries, argv)
+    return run_nodes(entries, argv, end_process=own_command_line)
 
 
 if __name__ == "__main__":

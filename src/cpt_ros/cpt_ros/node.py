@@ -236,7 +236,7 @@ def make_executor(kind: str | None = None):
     return SingleThreadedExecutor()
 
 
-def run_nodes(entries: list[NodeEntry], args=None, end_process: bool = True) -> int:
+def run_nodes(entries: list[NodeEntry], args=None, end_process: bool | None = None) -> int:
     """Run one or more nodes in this process on one executor (ROS 2 composition when several):
     init, construct each, spin (or the one ``body``), and shut down cleanly on SIGINT/SIGTERM at any
     moment, with exit 0 and no traceback.
@@ -250,9 +250,11 @@ def run_nodes(entries: list[NodeEntry], args=None, end_process: bool = True) -> 
     arguments, else the largest ``exit_code`` attribute a node set (the simulator: 1 if its mission
     failed).
 
-    ``end_process``: the process ends here once its nodes are destroyed, without destroying its DDS
-    participant (``keep_participant``: Fast DDS can deadlock there), so this returns only when the
-    process could not start (or with ``end_process=False``, for a caller that goes on).
+    ``end_process`` (default: when ``args`` is None, i.e. the nodes run on the process's own command
+    line, as a console script does): the process ends here once its nodes are destroyed, without
+    destroying its DDS participant (``keep_participant``: Fast DDS can deadlock there), so this
+    returns only if the process could not start. A caller that goes on (a test calling a node's
+    ``main(args)`` in its own process) gets the ordinary shutdown and the exit code back.
     """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.signals import SignalHandlerOptions
@@ -275,7 +277,7 @@ def run_nodes(entries: list[NodeEntry], args=None, end_process: bool = True) -> 
         except RuntimeError as exc:  # RCLError: e.g. a -p value that is not valid YAML
             print(f"{_program()}: invalid arguments: {str(exc).splitlines()[0]}", file=sys.stderr)
             return 2
-        keeper = keep_participant() if end_process else None
+        keeper = keep_participant() if (args is None if end_process is None else end_process) else None
         for entry in entries:
             running()  # stopped while starting: no further node
             try:

@@ -108,9 +108,10 @@ def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -
 
 
 def main(args=None, parameter_overrides: list[Parameter] | None = None, duration: float | None = None) -> int:
-    """The recorder's process: it ends as every node process does (``cpt_ros.node.keep_participant``)."""
+    """The recorder's process: on its own command line it ends as every node process does
+    (``cpt_ros.node.run_nodes``, ``keep_participant``)."""
     discovery.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    keeper = keep_participant()
+    keeper = keep_participant() if args is None else None
     node = None
     try:
         node = RecorderNode(parameter_overrides=parameter_overrides or [])

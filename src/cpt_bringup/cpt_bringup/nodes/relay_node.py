@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from cpt_bringup.core.msgtypes import get_message_class
-from cpt_ros import discovery
+from cpt_ros.node import run_node
 
 
 class RelayNode(Node):
@@ -48,18 +46,8 @@ class RelayNode(Node):
 
 
 def main(args=None) -> int:
-    discovery.init(args=args)
-    node = None
-    try:
-        node = RelayNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Runs as every cpt node does (``cpt_ros.node.run_node``): one-line errors, exit 0 on SIGINT/SIGTERM."""
+    return run_node(RelayNode, args)
 
 
 if __name__ == "__main__":
