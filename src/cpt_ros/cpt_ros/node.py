@@ -151,7 +151,7 @@ def keep_participant(context=None) -> Node | None:
     is destroyed while a peer's endpoint removal is being handled never exits — every node of a graph
     stops, and removes its endpoints, at the same moment. Found with gdb on nodes stuck at exit
     (about one graph teardown in 100 on two loaded cores), and made certain by holding a discovery
-    callback open across that call (``src/cpt_ros/test/test_teardown.py``).
+    callback open across that call (``tests/test_teardown.py``).
 
     ``use_global_arguments=False``: the process's ``-r __node:=...`` must not rename it.
     """
