@@ -1,6 +1,7 @@
 """How a node process ends (``cpt_ros.node``): never stuck in Fast DDS's participant destruction, its
 nodes gone from the graph at once, and never longer than ``TEARDOWN_LIMIT_S`` whatever happens."""
 
+import json
 import os
 import shutil
 import signal
@@ -52,7 +53,7 @@ void _ZN19ParticipantListener22on_publisher_discoveryEPN8eprosima7fastdds3dds17D
 int _ZN23rmw_fastrtps_shared_cpp19destroy_participantEP21CustomParticipantInfo(void *info) {
   static int (*orig)(void *) = 0;
   if (!orig) orig = (int (*)(void *))dlsym(lib(), DP);
-  char path[80];
+  char path[4096];
   snprintf(path, sizeof path, "%s/participant_destroyed_%d", getenv("SHIM_DIR"), getpid());
   armed = 1;
   close(open(path, O_CREAT | O_WRONLY, 0644));
@@ -60,6 +61,13 @@ int _ZN23rmw_fastrtps_shared_cpp19destroy_participantEP21CustomParticipantInfo(v
   return orig(info);
 }
 """
+
+
+def _shim(folder) -> str:
+    shim = folder / "shim.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-x", "c", "-", "-o", str(shim), "-ldl"], input=SHIM,
+                   text=True, check=True)
+    return str(shim)
 
 
 def _start(name: str, domain: int, **env) -> subprocess.Popen:
@@ -72,11 +80,9 @@ def test_a_node_stopped_while_a_peer_leaves_exits_at_once(tmp_path, ros_domain):
     """Two node processes stop together and one's discovery callback is in progress when its DDS
     participant would be destroyed. With the participant destroyed, Fast DDS 2.14 never returns
     (checked: 5 of 5 runs stuck until the watchdog); cpt's node processes end without destroying it."""
-    shim = tmp_path / "shim.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-x", "c", "-", "-o", str(shim), "-ldl"], input=SHIM,
-                   text=True, check=True)
+    shim = _shim(tmp_path)
     peer = _start("peer", ros_domain)
-    node = _start("held", ros_domain, LD_PRELOAD=str(shim), SHIM_DIR=str(tmp_path))
+    node = _start("held", ros_domain, LD_PRELOAD=shim, SHIM_DIR=str(tmp_path))
     try:
         time.sleep(4.0)  # discovered each other
         assert node.poll() is None and peer.poll() is None
@@ -98,6 +104,30 @@ def test_a_node_stopped_while_a_peer_leaves_exits_at_once(tmp_path, ros_domain):
     assert "Timeout" not in err
     assert took < 8.0, f"{took:.1f} s to stop"
     assert not list(tmp_path.glob("participant_destroyed_*")), "the participant was destroyed"
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc to build the LD_PRELOAD shim")
+def test_a_command_on_its_own_command_line_ends_without_destroying_its_participant(tmp_path, ros_domain):
+    """``cpt doctor`` (a node, a relay child, discovery in full swing when it ends) on its own command
+    line: its output is complete and its exit code right, and neither it nor its relay destroyed a
+    participant (the shim marks each destruction; it would also hold a callback open across it)."""
+    env = discovery.env(ros_domain, {**os.environ, "LD_PRELOAD": _shim(tmp_path), "SHIM_DIR": str(tmp_path)})
+    proc = subprocess.run([sys.executable, "-m", "cpt_bringup.cli.main", "doctor", "--json"], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["exchange"]["in_order"] is True
+    assert not list(tmp_path.glob("participant_destroyed_*")), "a participant was destroyed"
+
+
+def test_a_command_inside_another_program_shuts_rclpy_down_as_usual(ros_domain):
+    """``main(argv)`` called by a program that goes on (a test, a notebook): no process end, the
+    default context shut down, so the caller can init rclpy again."""
+    from cpt_bringup.cli.main import main
+
+    assert main(["doctor", "--json", "--count", "2"]) == 0
+    assert not rclpy.ok()
+    rclpy.init()
+    rclpy.shutdown()
 
 
 def test_a_stopped_node_leaves_the_graph_at_once_and_its_participant_is_hidden(ros_context, ros_domain):

@@ -534,6 +534,10 @@ class Observer:
         self.start_pub.publish(self._Empty())
 
     def close(self) -> None:
+        """Called once the graph's nodes are gone: this destroys the launcher's DDS participant, which
+        Fast DDS 2.14 can deadlock on while it handles a peer's discovery (``cpt_ros.node.keep_participant``);
+        by then the nodes' endpoints have left and nothing is being discovered. Not kept to the end
+        of the process as a command's is (``ros_session``): one process may run many graphs."""
         self.node.destroy_node()
         self.ctx.try_shutdown()
 
@@ -623,9 +627,11 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
             if dead:
                 result["dead_nodes"] = [g.describe_death(k) for k in dead]
         finally:
-            if obs is not None:
-                obs.close()
-            codes = g.stop()
+            try:
+                codes = g.stop()
+            finally:
+                if obs is not None:
+                    obs.close()  # after the nodes (Observer.close says why)
         if failed := g.faults(codes, skip=tuple(dead)):
             result["failed_nodes"] = failed
         (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -725,9 +731,11 @@ def run_no_sim(scenario: dict, args) -> int:
         print(f"logs: {run_dir}/logs", file=sys.stderr)
         code = 1 if died else 0
     finally:
-        if obs is not None:
-            obs.close()
-        codes = g.stop()
+        try:
+            codes = g.stop()
+        finally:
+            if obs is not None:
+                obs.close()  # after the nodes (Observer.close says why)
     for fault in g.faults(codes, skip=tuple(died)):
         say(f"node did not stop cleanly: {fault}")
         code = 1

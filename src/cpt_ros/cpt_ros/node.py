@@ -17,7 +17,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from cpt_ros import discovery
+from cpt_ros import discovery, node_options
 from cpt_ros.blas import one_blas_thread
 from cpt_ros.node_options import DEFAULT_EXECUTOR, DUMP_SIGNAL, EXECUTOR_ENV, EXECUTORS
 from cpt_ros.params import ParameterError, declare_dataclass
@@ -178,6 +178,41 @@ def end_node_process(code: int) -> None:
 
         ctypes.CDLL(None).fflush(None)
     os._exit(int(code) & 0xFF)
+
+
+#: participants this process holds to its end (``ros_session`` on a command's own command line)
+_held: list[Node] = []
+
+
+@contextlib.contextmanager
+def ros_session(**init_kwargs) -> Iterator[list[Node]]:
+    """rclpy for one command (``cpt record``, ``replay``, ``view``, ``doctor``): ``discovery.init``
+    with ``init_kwargs``, then the nodes the command appends to the yielded list are destroyed when
+    the block ends, whatever ends it. On the command's own command line the participant is kept
+    (``keep_participant`` says why) for ``end_command``, and a teardown stuck anyway ends the process
+    (``teardown_watchdog``); inside another program the context is shut down as usual."""
+    discovery.init(**init_kwargs)
+    keeper = keep_participant() if node_options.own_command_line() else None
+    nodes: list[Node] = []
+    try:
+        yield nodes
+    finally:
+        with teardown_watchdog() if keeper is not None else contextlib.nullcontext():
+            for node in reversed(nodes):
+                with contextlib.suppress(Exception):
+                    node.destroy_node()
+        if keeper is not None:
+            _held.append(keeper)
+        else:
+            rclpy.try_shutdown()
+
+
+def end_command(code: int) -> int:
+    """A command's exit code; a process that holds a participant (``ros_session``) ends here with it
+    (``end_node_process``), after everything it wrote is flushed."""
+    if _held:
+        end_node_process(code)
+    return code
 
 
 @dataclass(frozen=True)

@@ -22,3 +22,15 @@ DEFAULT_EXECUTOR = "single"
 #: at 25x real time publishes (250 Hz of odometry), every message of which it would pay for on a
 #: shared CPU
 VIEW_RATE_HZ = 30.0
+
+
+_own = {"command_line": False}
+
+
+def own_command_line(own: bool | None = None) -> bool:
+    """Whether this process runs a command on its own command line (``cpt``'s console script says
+    so: ``own_command_line(True)``), so ``cpt_ros.node.ros_session`` keeps its DDS participant to the
+    process's end. Not so when a command runs inside another program (a test calling ``main(argv)``)."""
+    if own is not None:
+        _own["command_line"] = own
+    return _own["command_line"]

@@ -42,46 +42,51 @@ def serialisation_roundtrip() -> dict[str, bool]:
 def relay_exchange(count: int, timeout: float) -> dict:
     import subprocess
 
-    import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
     from cpt_bringup import procs
-    from cpt_interfaces.msg import GuidanceCommand
 
     args = [procs.executable("cpt_relay_node"), "--ros-args", "-r", "__node:=cpt_doctor_relay",
             "-r", "in:=/cpt_doctor/out", "-r", "out:=/cpt_doctor/back",
             "-p", "message_type:=cpt_interfaces/msg/GuidanceCommand"]
     child = subprocess.Popen(args, env=procs.ros_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    from cpt_ros import discovery
+    from cpt_ros.node import ros_session
 
-    discovery.init()
+    try:
+        with ros_session() as nodes:
+            return _exchange(nodes, child, count, timeout)
+    finally:
+        procs.stop(child)
+
+
+def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
+    """Messages to the relay and back; the node goes in ``nodes`` for the session to destroy."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from cpt_interfaces.msg import GuidanceCommand
+
     node = rclpy.create_node("cpt_doctor")
+    nodes.append(node)
     got: list[GuidanceCommand] = []
     qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(GuidanceCommand, "/cpt_doctor/out", qos)
     node.create_subscription(GuidanceCommand, "/cpt_doctor/back", got.append, qos)
     t0 = time.monotonic()
-    try:
-        while pub.get_subscription_count() == 0 or node.count_publishers("/cpt_doctor/back") == 0:
-            if child.poll() is not None:
-                raise CptError(f"cpt_relay_node exited with {child.returncode}: {child.stderr.read().strip()[-300:]}", 1)
-            if time.monotonic() - t0 > timeout:
-                raise CptError(f"cpt_relay_node not discovered within {timeout:.0f} s (DDS discovery)", 1)
-            rclpy.spin_once(node, timeout_sec=0.05)
-        t_discover = time.monotonic() - t0
-        time.sleep(0.2)  # let the relay's subscriber match our publisher's reliable writer
-        for i in range(count):
-            pub.publish(GuidanceCommand(behavior="doctor", active=True, heading=0.1 * i, speed=1.0))
-        t1 = time.monotonic()
-        while len(got) < count and time.monotonic() - t1 < timeout:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        ok = [abs(g.heading - 0.1 * i) < 1e-12 for i, g in enumerate(got)]
-        return {"sent": count, "received": len(got), "in_order": all(ok) and len(ok) == count,
-                "discovery_s": round(t_discover, 3), "relay_pid": child.pid}
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        procs.stop(child)
+    while pub.get_subscription_count() == 0 or node.count_publishers("/cpt_doctor/back") == 0:
+        if child.poll() is not None:
+            raise CptError(f"cpt_relay_node exited with {child.returncode}: {child.stderr.read().strip()[-300:]}", 1)
+        if time.monotonic() - t0 > timeout:
+            raise CptError(f"cpt_relay_node not discovered within {timeout:.0f} s (DDS discovery)", 1)
+        rclpy.spin_once(node, timeout_sec=0.05)
+    t_discover = time.monotonic() - t0
+    time.sleep(0.2)  # let the relay's subscriber match our publisher's reliable writer
+    for i in range(count):
+        pub.publish(GuidanceCommand(behavior="doctor", active=True, heading=0.1 * i, speed=1.0))
+    t1 = time.monotonic()
+    while len(got) < count and time.monotonic() - t1 < timeout:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    ok = [abs(g.heading - 0.1 * i) < 1e-12 for i, g in enumerate(got)]
+    return {"sent": count, "received": len(got), "in_order": all(ok) and len(ok) == count,
+            "discovery_s": round(t_discover, 3), "relay_pid": child.pid}
 
 
 def run(args) -> int:

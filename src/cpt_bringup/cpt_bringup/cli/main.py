@@ -55,11 +55,21 @@ def stop_signals_interrupt() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``argv`` None: the process's own command line (the ``cpt`` script), which a command using ROS
+    ends without destroying its DDS participant (``cpt_ros.node.ros_session``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0
+    if argv is None:
+        from cpt_ros.node_options import own_command_line
+
+        own_command_line(True)
+    return _end(_dispatch(args))
+
+
+def _dispatch(args) -> int:
     stop_signals_interrupt()
     try:
         return int(args._run(args) or 0)
@@ -71,6 +81,14 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+
+
+def _end(code: int) -> int:
+    if "cpt_ros.node" in sys.modules:  # a command that used ROS
+        from cpt_ros.node import end_command
+
+        return end_command(code)
+    return code
 
 
 if __name__ == "__main__":

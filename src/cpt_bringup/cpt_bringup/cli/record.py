@@ -57,7 +57,6 @@ def _sim_time_present(context, wait: float = 0.6) -> bool:
 
 
 def run(args) -> int:
-    import rclpy
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
@@ -85,11 +84,10 @@ def run(args) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain)
 
     from cpt_bringup.nodes.recorder_node import RecorderNode, spin_until_signal
-    from cpt_ros import discovery
+    from cpt_bringup.progress import Progress
+    from cpt_ros.node import ros_session
 
-    discovery.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    try:
+    with ros_session(signal_handler_options=SignalHandlerOptions.NO) as nodes:
         t0 = time.monotonic()
         sim = args.clock == "sim" or (args.clock == "auto" and _sim_time_present(None))
         overrides = [Parameter("bag", value=str(path)), Parameter("use_sim_time", value=sim),
@@ -105,20 +103,17 @@ def run(args) -> int:
             node = RecorderNode(parameter_overrides=overrides)
         except BagError as exc:
             raise CptError(str(exc)) from None
-        remaining = None if args.duration is None else max(0.0, args.duration - (time.monotonic() - t0))
-        from cpt_bringup.progress import Progress
-
-        progress = Progress(f"recording {path.name}", unit="s" if remaining else "msgs")
-        if remaining:  # a known end: how far, and the ETA
-            spin_until_signal(node, remaining, lambda el: progress(min(el, remaining), remaining))
-        else:
-            spin_until_signal(node, None, lambda el: progress(node.recorder.received))
-        progress.close()
-    finally:
-        if node is not None:
-            node.close()
+        nodes.append(node)
+        try:
+            remaining = None if args.duration is None else max(0.0, args.duration - (time.monotonic() - t0))
+            progress = Progress(f"recording {path.name}", unit="s" if remaining else "msgs")
+            if remaining:  # a known end: how far, and the ETA
+                spin_until_signal(node, remaining, lambda el: progress(min(el, remaining), remaining))
+            else:
+                spin_until_signal(node, None, lambda el: progress(node.recorder.received))
+            progress.close()
+        finally:
+            node.close()  # the bag is complete before the node goes
             n, topics = node.writer.message_count, len(node.writer.topics)
-            node.destroy_node()
-        rclpy.try_shutdown()
     print(f"recorded {n} messages on {topics} topics to {path}")
     return 0

@@ -53,27 +53,24 @@ def run(args) -> int:
 
     stop = []
     old = {s: signal.signal(s, lambda *_: stop.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
-    from cpt_ros import discovery
+    from cpt_ros.node import ros_session
 
-    discovery.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = None
     try:
-        node = rclpy.create_node("cpt_replay")
-        try:
-            replayer = Replayer(node, reader, args.rate, args.topics, args.clock)
-        except BagError as exc:
-            raise CptError(str(exc)) from None
-        from cpt_bringup.progress import Progress
+        with ros_session(signal_handler_options=SignalHandlerOptions.NO) as nodes:
+            node = rclpy.create_node("cpt_replay")
+            nodes.append(node)
+            try:
+                replayer = Replayer(node, reader, args.rate, args.topics, args.clock)
+            except BagError as exc:
+                raise CptError(str(exc)) from None
+            from cpt_bringup.progress import Progress
 
-        progress = Progress(f"replaying {os.path.basename(args.bag)} at x{args.rate:g}", unit="s of log time")
-        n = replayer.run(delay=args.delay, should_stop=lambda: bool(stop), progress=progress)
-        progress.close()
-        if not stop:
-            replayer.wait_for_acks()
+            progress = Progress(f"replaying {os.path.basename(args.bag)} at x{args.rate:g}", unit="s of log time")
+            n = replayer.run(delay=args.delay, should_stop=lambda: bool(stop), progress=progress)
+            progress.close()
+            if not stop:
+                replayer.wait_for_acks()
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
         for s, h in old.items():
             signal.signal(s, h)
     print(f"replayed {n} messages from {args.bag} at rate {args.rate:g}" + (" (interrupted)" if stop else ""))

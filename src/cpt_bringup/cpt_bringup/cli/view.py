@@ -38,7 +38,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    import rclpy
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
@@ -56,41 +55,40 @@ def run(args) -> int:
     from cpt_bringup.cli.record import _sim_time_present
     from cpt_bringup.nodes.foxglove_bridge_node import FoxgloveBridgeNode
     from cpt_bringup.nodes.recorder_node import spin_until_signal
-    from cpt_ros import discovery
+    from cpt_ros.node import ros_session
 
-    discovery.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = viz = None
+    viz = None
     try:
-        sim = not args.wall_time and _sim_time_present(None)
-        if args.viz:
-            import subprocess
+        with ros_session(signal_handler_options=SignalHandlerOptions.NO) as nodes:
+            sim = not args.wall_time and _sim_time_present(None)
+            if args.viz:
+                import subprocess
 
-            from cpt_bringup import procs
+                from cpt_bringup import procs
 
-            ns = ["-r", f"__ns:=/{args.namespace.strip('/')}"] if args.namespace.strip("/") else []
-            viz = subprocess.Popen([procs.executable("cpt_viz_node"), "--ros-args", "-p",
-                                    f"use_sim_time:={'true' if sim else 'false'}", *ns],
-                                   env=procs.ros_env(None), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                   start_new_session=True)
-        overrides = [Parameter("host", value=args.host), Parameter("port", value=int(args.port)),
-                     Parameter("namespace_filter", value=args.namespace), Parameter("use_sim_time", value=sim),
-                     Parameter("max_rate", value=float(args.max_rate))]
-        if args.exclude:
-            overrides.append(Parameter("exclude", value=list(args.exclude)))
-        try:
-            node = FoxgloveBridgeNode(parameter_overrides=overrides)
-        except SystemExit as exc:
-            raise CptError(str(exc.code).split(": ", 1)[-1]) from None
-        print(f"serving ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} on ws://{args.host}:{node.bridge.port} "
-              f"({'sim' if sim else 'wall'} time); Foxglove: Open connection -> Foxglove WebSocket, layout "
-              "docs/foxglove/cpt.json; Ctrl-C stops", flush=True)
-        spin_until_signal(node, args.duration)
-        print(f"served {node.bridge.sent} messages on {len(node.bridge.channels)} channels "
-              f"({node.bridge.throttled} above --max-rate not sent)")
+                ns = ["-r", f"__ns:=/{args.namespace.strip('/')}"] if args.namespace.strip("/") else []
+                viz = subprocess.Popen([procs.executable("cpt_viz_node"), "--ros-args", "-p",
+                                        f"use_sim_time:={'true' if sim else 'false'}", *ns],
+                                       env=procs.ros_env(None), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                       start_new_session=True)
+            overrides = [Parameter("host", value=args.host), Parameter("port", value=int(args.port)),
+                         Parameter("namespace_filter", value=args.namespace), Parameter("use_sim_time", value=sim),
+                         Parameter("max_rate", value=float(args.max_rate))]
+            if args.exclude:
+                overrides.append(Parameter("exclude", value=list(args.exclude)))
+            try:
+                node = FoxgloveBridgeNode(parameter_overrides=overrides)
+            except SystemExit as exc:
+                raise CptError(str(exc.code).split(": ", 1)[-1]) from None
+            nodes.append(node)
+            domain = os.environ.get("ROS_DOMAIN_ID", "0")
+            print(f"serving ROS_DOMAIN_ID={domain} on ws://{args.host}:{node.bridge.port} "
+                  f"({'sim' if sim else 'wall'} time); Foxglove: Open connection -> Foxglove WebSocket, layout "
+                  "docs/foxglove/cpt.json; Ctrl-C stops", flush=True)
+            spin_until_signal(node, args.duration)
+            print(f"served {node.bridge.sent} messages on {len(node.bridge.channels)} channels "
+                  f"({node.bridge.throttled} above --max-rate not sent)")
     finally:
         if viz is not None:
             procs.stop(viz)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
     return 0
