@@ -185,14 +185,15 @@ _held: list[Node] = []
 
 
 @contextlib.contextmanager
-def ros_session(**init_kwargs) -> Iterator[list[Node]]:
-    """rclpy for one command (``cpt record``, ``replay``, ``view``, ``doctor``): ``discovery.init``
-    with ``init_kwargs``, then the nodes the command appends to the yielded list are destroyed when
-    the block ends, whatever ends it. On the command's own command line the participant is kept
+def ros_session(own: bool | None = None, **init_kwargs) -> Iterator[list[Node]]:
+    """rclpy for one command (``cpt record``, ``replay``, ``view``, ``doctor``, the recorder's
+    process): ``discovery.init`` with ``init_kwargs``, then the nodes the command appends to the
+    yielded list are destroyed when the block ends, whatever ends it. On the process's own command
+    line (``own``, default ``node_options.own_command_line()``) the participant is kept
     (``keep_participant`` says why) for ``end_command``, and a teardown stuck anyway ends the process
     (``teardown_watchdog``); inside another program the context is shut down as usual."""
     discovery.init(**init_kwargs)
-    keeper = keep_participant() if node_options.own_command_line() else None
+    keeper = keep_participant() if (node_options.own_command_line() if own is None else own) else None
     nodes: list[Node] = []
     try:
         yield nodes

@@ -18,8 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from cpt_bringup.bag.recorder import DEPTH, Recorder
 from cpt_bringup.bag.writer import SCENARIO_METADATA, BagWriter
-from cpt_ros import discovery
-from cpt_ros.node import end_node_process, keep_participant, teardown_watchdog
+from cpt_ros.node import end_command, ros_session
 
 
 class RecorderNode(Node):
@@ -109,22 +108,15 @@ def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -
 
 def main(args=None, parameter_overrides: list[Parameter] | None = None, duration: float | None = None) -> int:
     """The recorder's process: on its own command line it ends as every node process does
-    (``cpt_ros.node.run_nodes``, ``keep_participant``)."""
-    discovery.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    keeper = keep_participant() if args is None else None
-    node = None
-    try:
+    (``cpt_ros.node.ros_session``)."""
+    with ros_session(own=args is None, args=args, signal_handler_options=SignalHandlerOptions.NO) as nodes:
         node = RecorderNode(parameter_overrides=parameter_overrides or [])
-        spin_until_signal(node, duration)
-    finally:
-        if node is not None:
+        nodes.append(node)
+        try:
+            spin_until_signal(node, duration)
+        finally:
             node.close()
-            with teardown_watchdog():
-                node.destroy_node()
-        if keeper is not None and sys.exc_info()[1] is None:  # not while a traceback is on its way out
-            end_node_process(0)
-        rclpy.try_shutdown()
-    return 0
+    return end_command(0)
 
 
 if __name__ == "__main__":
