@@ -110,13 +110,16 @@ def test_composed_process_stops_cleanly_at_random_moments(ros_domain, tmp_path, 
 
 def test_a_node_that_exits_with_a_traceback_is_a_fault(tmp_path):
     """The launcher's check (``Graph.faults``): a traceback in a node's log or a non-zero exit is
-    reported even when the process is gone by the teardown; a clean exit is not."""
+    reported even when the process is gone by the teardown; a clean exit is not, nor is a teardown
+    its watchdog ended (``Graph.stuck_teardowns`` reports that one)."""
     from cpt_bringup.core.scenario import load_scenario
 
     g = G.Graph(load_scenario("paper"), 1, tmp_path, 150)
     codes = {}
+    stuck = ("import ctypes; from cpt_ros import node, node_options; node_options.TEARDOWN_LIMIT_S = 0.5\n"
+             "with node.teardown_watchdog():\n    ctypes.PyDLL(None).sleep(30)")
     for key, code in (("clean", "pass"), ("crash", "raise RuntimeError('context is invalid')"),
-                      ("quits", "import sys; sys.exit(3)")):
+                      ("quits", "import sys; sys.exit(3)"), ("stuck", stuck)):
         g.logs[key] = tmp_path / f"{key}.log"
         with open(g.logs[key], "w") as fh:
             codes[key] = subprocess.run([sys.executable, "-c", code], stdout=fh, stderr=subprocess.STDOUT).returncode
@@ -125,6 +128,10 @@ def test_a_node_that_exits_with_a_traceback_is_a_fault(tmp_path):
     assert faults[0].startswith("crash (exit 1): traceback") and "RuntimeError: context is invalid" in faults[0]
     assert faults[1].startswith("quits (exit 3)")
     assert g.faults(codes, skip=("crash", "quits")) == []
+    # a teardown its watchdog ended (the work was done; the middleware hung): reported, with where, not a fault
+    (line,) = g.stuck_teardowns(codes)
+    assert line.startswith("stuck: its DDS teardown hung; its threads were in: <module> (<string>:3)")
+    assert g.stuck_teardowns(codes, skip=("stuck",)) == []
 
 
 def _alive(pid: int) -> bool:

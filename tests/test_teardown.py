@@ -13,7 +13,7 @@ import time
 import pytest
 import rclpy
 
-from cpt_ros import discovery
+from cpt_ros import discovery, node_options
 
 #: a node process with a few endpoints that ends through run_node, as every cpt node does
 NODE = textwrap.dedent("""
@@ -158,27 +158,28 @@ def test_a_stopped_node_leaves_the_graph_at_once_and_its_participant_is_hidden(r
 
 
 def test_a_teardown_stuck_past_its_limit_ends_the_process_with_its_stacks():
-    """A teardown that never returns: the process writes where its threads were and exits 1 after
-    the limit, instead of staying up."""
+    """A teardown that never returns: the process writes where its threads were and is ended by
+    ``TEARDOWN_SIGNAL`` after the limit, instead of staying up — also while the stuck thread holds
+    the GIL (libc's sleep called through ctypes.PyDLL, which keeps it)."""
     code = textwrap.dedent("""
-        import time
-        from cpt_ros import node
-        node.TEARDOWN_LIMIT_S = 0.5
+        import ctypes
+        from cpt_ros import node, node_options
+        node_options.TEARDOWN_LIMIT_S = 0.5
         with node.teardown_watchdog():
-            time.sleep(30)
+            ctypes.PyDLL(None).sleep(30)  # PyDLL: the call keeps the GIL
     """)
     t0 = time.monotonic()
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
     assert time.monotonic() - t0 < 10
-    assert proc.returncode == 1
+    assert proc.returncode == -node_options.TEARDOWN_SIGNAL
     assert "Timeout" in proc.stderr and "most recent call first" in proc.stderr
 
 
 def test_a_teardown_within_its_limit_leaves_no_watchdog_behind():
     code = textwrap.dedent("""
         import time
-        from cpt_ros import node
-        node.TEARDOWN_LIMIT_S = 0.5
+        from cpt_ros import node, node_options
+        node_options.TEARDOWN_LIMIT_S = 0.5
         with node.teardown_watchdog():
             pass
         time.sleep(1.5)

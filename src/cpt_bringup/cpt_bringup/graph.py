@@ -37,7 +37,7 @@ from cpt_bringup.core import layers as L
 from cpt_bringup.core import params as P
 from cpt_bringup.errors import CptError
 from cpt_ros import topics as T
-from cpt_ros.node_options import EXECUTOR_ENV
+from cpt_ros.node_options import EXECUTOR_ENV, TEARDOWN_LIMIT_S, TEARDOWN_SIGNAL
 from cpt_ros.types import IoParams
 
 
@@ -362,26 +362,41 @@ class Graph:
         (self.run_dir / "exit_codes.json").write_text(json.dumps(codes, indent=2) + "\n")
         return codes
 
+    def _log_text(self, key: str) -> str:
+        try:
+            return self.logs[key].read_text(errors="replace")
+        except (KeyError, OSError):
+            return ""
+
     def faults(self, codes: dict[str, int | None], skip: tuple[str, ...] = ()) -> list[str]:
         """Processes that did not stop cleanly: a traceback in the log, or an exit code other than 0
-        (killed after the deadlines: negative). ``skip``: those already reported as dead."""
+        (killed after the deadlines: negative) but the teardown watchdog's (``stuck_teardowns``).
+        ``skip``: those already reported as dead."""
         out = []
         for key, code in codes.items():
-            if key in skip:
+            if key in skip or self._ended_by_watchdog(key, code):
                 continue
-            try:
-                text = self.logs[key].read_text(errors="replace")
-            except (KeyError, OSError):
-                text = ""
+            text = self._log_text(key)
             if TRACEBACK in text:
                 line = next((ln for ln in reversed(text.splitlines()) if ln.strip() and not ln.startswith(" ")), "")
                 out.append(f"{key} (exit {code}): traceback in {self.logs[key]}: {line[:200]}")
             elif code == -signal.SIGKILL:
                 out.append(f"{key} (exit {code}): still running {sum(procs.STOP_DEADLINES):g} s after SIGINT, "
                            f"killed{stuck_at(text)}; log {self.logs.get(key)}")
-            elif code != 0:  # e.g. its teardown watchdog (cpt_ros.node.TEARDOWN_LIMIT_S): where it was stuck
+            elif code != 0:
                 out.append(f"{key} (exit {code}): did not stop cleanly{stuck_at(text)}; log {self.logs.get(key)}")
         return out
+
+    def stuck_teardowns(self, codes: dict[str, int | None], skip: tuple[str, ...] = ()) -> list[str]:
+        """Processes ended by their teardown watchdog (``TEARDOWN_SIGNAL``): their work and hand-back
+        were done, then destroying their DDS entities hung in the middleware (Fast DDS 2.14, see
+        docs/architecture.md) for ``TEARDOWN_LIMIT_S``. Reported with where they were, not as faults."""
+        return [f"{key}: its DDS teardown hung{stuck_at(self._log_text(key))}; its watchdog ended it "
+                f"{TEARDOWN_LIMIT_S:g} s after the stop; log {self.logs.get(key)}"
+                for key, code in codes.items() if key not in skip and self._ended_by_watchdog(key, code)]
+
+    def _ended_by_watchdog(self, key: str, code: int | None) -> bool:
+        return code == -TEARDOWN_SIGNAL and TRACEBACK not in self._log_text(key)
 
 
 def stuck_at(log_text: str) -> str:
@@ -558,7 +573,8 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
 
     Raises CptError (exit 1) if a node died, discovery timed out or the mission did not finish. A
     process that died mid-mission is in ``dead_nodes``, one that did not stop cleanly at the end (a
-    traceback, an exit code other than 0) in ``failed_nodes``.
+    traceback, an exit code other than 0) in ``failed_nodes``; one whose DDS teardown hung after its
+    work was done, ended by its watchdog, in ``teardown_stuck`` (``Graph.stuck_teardowns``).
     """
     run_dir = run_dir or Path("runs") / f"launch-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -634,6 +650,10 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
                     obs.close()  # after the nodes (Observer.close says why)
         if failed := g.faults(codes, skip=tuple(dead)):
             result["failed_nodes"] = failed
+        if stuck := g.stuck_teardowns(codes, skip=tuple(dead)):
+            result["teardown_stuck"] = stuck
+            for line in stuck:
+                log(f"note: {line}")
         (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
         return result, run_dir
 
@@ -739,6 +759,8 @@ def run_no_sim(scenario: dict, args) -> int:
     for fault in g.faults(codes, skip=tuple(died)):
         say(f"node did not stop cleanly: {fault}")
         code = 1
+    for line in g.stuck_teardowns(codes, skip=tuple(died)):
+        say(f"note: {line}")
     return code
 
 

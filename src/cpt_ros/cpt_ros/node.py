@@ -117,25 +117,29 @@ def _ignore_stop_signals() -> None:
             signal.signal(s, signal.SIG_IGN)
 
 
-#: seconds the teardown of a node process may take before the process writes its threads' stacks
-#: and exits (1) on its own (``faulthandler``'s C thread: it runs even while C++ holds the GIL): a
-#: node must never outlive its stop, holding a vehicle's topics, whatever the middleware does. Below
-#: the launcher's first stop deadline (``cpt_bringup.procs.STOP_DEADLINES``), so the launcher sees it
-TEARDOWN_LIMIT_S = 10.0
-
-
 @contextlib.contextmanager
 def teardown_watchdog() -> Iterator[None]:
-    """Around the destruction of a process's nodes: the process ends (exit 1, its stacks in its log)
-    if that takes longer than ``TEARDOWN_LIMIT_S``. No-op without a real stderr (run in-process)."""
+    """Around the destruction of a process's nodes: a teardown longer than ``TEARDOWN_LIMIT_S``
+    writes every thread's stack to stderr (``faulthandler``'s C thread) and ends the process by
+    ``TEARDOWN_SIGNAL`` half a second later (the kernel's default action: nothing in the process has
+    to run, as the stuck thread holds the GIL). No-op without a real stderr or off the main thread
+    (run in-process)."""
     armed = False
+    previous = None
     with contextlib.suppress(OSError, ValueError, AttributeError, RuntimeError):
-        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+        faulthandler.dump_traceback_later(node_options.TEARDOWN_LIMIT_S, exit=False)
+        previous = signal.signal(node_options.TEARDOWN_SIGNAL, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {node_options.TEARDOWN_SIGNAL})
+        signal.setitimer(signal.ITIMER_REAL, node_options.TEARDOWN_LIMIT_S + 0.5)
         armed = True
     try:
         yield
     finally:
         if armed:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            if previous is not None:
+                signal.signal(node_options.TEARDOWN_SIGNAL, previous)
+        with contextlib.suppress(Exception):
             faulthandler.cancel_dump_traceback_later()
 
 

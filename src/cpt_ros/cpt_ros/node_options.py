@@ -11,6 +11,16 @@ EXECUTOR_ENV = "CPT_EXECUTOR"
 #: in C: even a main thread blocked in a DDS call answers); the launcher sends it to a node still
 #: running at the end of its stop deadlines, just before SIGKILL, so the log says where it hung
 DUMP_SIGNAL = signal.SIGUSR1
+#: seconds the teardown of a node process (the destruction of its nodes' DDS entities, after its work
+#: and its hand-back are done) may take before the process writes its threads' stacks and is ended by
+#: ``TEARDOWN_SIGNAL`` (``cpt_ros.node.teardown_watchdog``): a node must never outlive its stop,
+#: holding a vehicle's topics, whatever the middleware does. Below the launcher's first stop deadline
+#: (``cpt_bringup.procs.STOP_DEADLINES``), so the launcher sees it and says where it was stuck
+TEARDOWN_LIMIT_S = 10.0
+#: the signal, left at its default action (terminate), that ends a teardown stuck past its limit: the
+#: kernel delivers it while the stuck thread holds the GIL, and no other part of cpt uses it, so an
+#: exit by it means "stuck in the middleware's teardown, ended by the watchdog" and nothing else
+TEARDOWN_SIGNAL = signal.SIGALRM
 #: ``events``: rclpy's C++ EventsExecutor (rclpy.experimental; ~10x less overhead per callback than
 #: the Python SingleThreadedExecutor, measured in ``cpt bench --only graph``); ``single``: the
 #: SingleThreadedExecutor, rclpy's long-standing default
