@@ -643,11 +643,7 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
             if dead:
                 result["dead_nodes"] = [g.describe_death(k) for k in dead]
         finally:
-            try:
-                codes = g.stop()
-            finally:
-                if obs is not None:
-                    obs.close()  # after the nodes (Observer.close says why)
+            codes = _stop(g, obs)
         if failed := g.faults(codes, skip=tuple(dead)):
             result["failed_nodes"] = failed
         if stuck := g.stuck_teardowns(codes, skip=tuple(dead)):
@@ -656,6 +652,16 @@ def run_graph(scenario: dict, seed: int, domain: int | None = None, lockstep: bo
                 log(f"note: {line}")
         (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
         return result, run_dir
+
+
+def _stop(g: Graph, obs: Observer | None) -> dict[str, int | None]:
+    """Stop the graph's nodes, then the launcher's observer (``Observer.close`` says why the order);
+    return the nodes' exit codes."""
+    try:
+        return g.stop()
+    finally:
+        if obs is not None:
+            obs.close()
 
 
 def _check_bag_path(path: str) -> None:
@@ -751,11 +757,7 @@ def run_no_sim(scenario: dict, args) -> int:
         print(f"logs: {run_dir}/logs", file=sys.stderr)
         code = 1 if died else 0
     finally:
-        try:
-            codes = g.stop()
-        finally:
-            if obs is not None:
-                obs.close()  # after the nodes (Observer.close says why)
+        codes = _stop(g, obs)
     for fault in g.faults(codes, skip=tuple(died)):
         say(f"node did not stop cleanly: {fault}")
         code = 1
