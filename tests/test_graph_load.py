@@ -33,9 +33,12 @@ def _stall(run: Path, key: str, stop: threading.Event, stalls: list[float]) -> N
     for _ in range(5):
         if stop.is_set():
             break
-        os.kill(pid, signal.SIGSTOP)
-        time.sleep(1.2)
-        os.kill(pid, signal.SIGCONT)
+        try:
+            os.kill(pid, signal.SIGSTOP)
+            time.sleep(1.2)
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:  # the mission ended, and the layer with it, before the stalls did
+            break
         stalls.append(1.2)
         time.sleep(0.3)
 

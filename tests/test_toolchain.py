@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -100,8 +101,20 @@ def test_cpt_version_and_help(capsys):
 
 def test_cpt_doctor_reports_a_real_exchange(ros_domain, capsys):
     assert cpt_main(["doctor", "--json"]) == 0
-    import json
 
     report = json.loads(capsys.readouterr().out)
     assert report["ok"] is True
     assert report["exchange"]["received"] == report["exchange"]["sent"] == 5
+    assert report["exchange"]["probes"] >= 1 and report["exchange"]["matched_s"] >= report["exchange"]["discovery_s"]
+
+
+def test_cpt_doctor_names_what_failed_in_one_line(monkeypatch, capsys):
+    from cpt_bringup.cli import doctor
+
+    monkeypatch.setattr(doctor, "relay_exchange", lambda count, timeout: {
+        "sent": count, "received": 3, "in_order": False, "discovery_s": 0.1, "matched_s": 0.2, "probes": 1,
+        "relay_pid": 0})
+    assert cpt_main(["doctor", "--json"]) == 1
+    out = capsys.readouterr()
+    assert json.loads(out.out)["ok"] is False
+    assert out.err.strip().splitlines() == ["cpt doctor: error: 3 of 5 messages came back from the relay"]

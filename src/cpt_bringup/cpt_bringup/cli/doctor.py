@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 from cpt_bringup.errors import CptError
@@ -57,8 +58,16 @@ def relay_exchange(count: int, timeout: float) -> dict:
         procs.stop(child)
 
 
+PROBE = "doctor_probe"
+PROBE_PERIOD_S = 0.25
+
+
 def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
-    """Messages to the relay and back; the node goes in ``nodes`` for the session to destroy."""
+    """Messages to the relay and back; the node goes in ``nodes`` for the session to destroy.
+
+    Discovery seen from this side does not mean the relay's reader has matched this writer yet (a
+    volatile reliable reader drops what came before its match), so a probe is re-sent until one
+    comes back: then both hops are matched and the ``count`` messages must all return, in order."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -67,9 +76,11 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
     node = rclpy.create_node("cpt_doctor")
     nodes.append(node)
     got: list[GuidanceCommand] = []
+    probes: list[GuidanceCommand] = []
     qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(GuidanceCommand, "/cpt_doctor/out", qos)
-    node.create_subscription(GuidanceCommand, "/cpt_doctor/back", got.append, qos)
+    node.create_subscription(GuidanceCommand, "/cpt_doctor/back",
+                             lambda m: (probes if m.behavior == PROBE else got).append(m), qos)
     t0 = time.monotonic()
     while pub.get_subscription_count() == 0 or node.count_publishers("/cpt_doctor/back") == 0:
         if child.poll() is not None:
@@ -78,7 +89,16 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
             raise CptError(f"cpt_relay_node not discovered within {timeout:.0f} s (DDS discovery)", 1)
         rclpy.spin_once(node, timeout_sec=0.05)
     t_discover = time.monotonic() - t0
-    time.sleep(0.2)  # let the relay's subscriber match our publisher's reliable writer
+    sent_probes, t_probe = 0, 0.0
+    while not probes:
+        if time.monotonic() - t0 - t_discover > timeout:
+            raise CptError(f"cpt_relay_node was discovered but none of {sent_probes} probes came back "
+                           f"within {timeout:.0f} s (DDS matching)", 1)
+        if time.monotonic() >= t_probe:
+            pub.publish(GuidanceCommand(behavior=PROBE))
+            sent_probes, t_probe = sent_probes + 1, time.monotonic() + PROBE_PERIOD_S
+        rclpy.spin_once(node, timeout_sec=0.05)
+    t_matched = time.monotonic() - t0
     for i in range(count):
         pub.publish(GuidanceCommand(behavior="doctor", active=True, heading=0.1 * i, speed=1.0))
     t1 = time.monotonic()
@@ -86,7 +106,8 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
         rclpy.spin_once(node, timeout_sec=0.05)
     ok = [abs(g.heading - 0.1 * i) < 1e-12 for i, g in enumerate(got)]
     return {"sent": count, "received": len(got), "in_order": all(ok) and len(ok) == count,
-            "discovery_s": round(t_discover, 3), "relay_pid": child.pid}
+            "discovery_s": round(t_discover, 3), "matched_s": round(t_matched, 3), "probes": sent_probes,
+            "relay_pid": child.pid}
 
 
 def run(args) -> int:
@@ -103,6 +124,12 @@ def run(args) -> int:
         for name, good in ser.items():
             print(f"  serialise/deserialise cpt_interfaces/msg/{name}: {'ok' if good else 'FAILED'}")
         print(f"  two-process exchange via cpt_relay_node (pid {ex['relay_pid']}): sent {ex['sent']}, "
-              f"received {ex['received']} in order={ex['in_order']}, discovery {ex['discovery_s']} s")
+              f"received {ex['received']} in order={ex['in_order']}, discovery {ex['discovery_s']} s, "
+              f"both hops matched at {ex['matched_s']} s after {ex['probes']} probe(s)")
         print("  result:", "ok" if ok else "FAILED")
+    if not ok:
+        bad = [n for n, good in ser.items() if not good]
+        print("cpt doctor: error: " + (f"serialisation failed for {', '.join(bad)}; " if bad else "")
+              + f"{ex['received']} of {ex['sent']} messages came back from the relay"
+              + ("" if ex["received"] != ex["sent"] else " but out of order"), file=sys.stderr)
     return 0 if ok else 1
