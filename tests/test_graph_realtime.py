@@ -18,7 +18,10 @@ def test_free_running_mission_runs_on_sim_time_and_finds_the_source(ros_domain, 
     """At 10x real time the behaviors' timers, staleness limits and the arbiter's timeouts must follow
     /clock: on wall time they would tick 10x too slowly and see every sample as stale, and the
     mission would not declare. Free-running is not lockstep: the path differs from the runner's as soon
-    as one sample lands a tick late (on a loaded machine often), so the check is the outcome."""
+    as one sample lands a tick late (on a loaded machine often), so the check is the outcome: success,
+    i.e. declared within the scenario's success radius (10 m). No tighter bound on the error: it is one
+    draw from the declaration's spread, and the paper's own missions land 5-10 m off in 9.3 % of cases
+    (91 of 980); five free runs of this seed on an idle machine gave 2.2-5.6 m."""
     seed = "2"
     mission = subprocess.run(CPT + ["mission", "--seed", seed, "--json"], capture_output=True, text=True, timeout=120)
     ref = json.loads(mission.stdout)
@@ -28,6 +31,6 @@ def test_free_running_mission_runs_on_sim_time_and_finds_the_source(ros_domain, 
     assert p.returncode == 0, p.stderr[-2000:]
     out = json.loads(p.stdout)
     assert ref["outcome"] == "success" and out["outcome"] == "success", out
-    assert out["error_m"] < 5.0 and out["t_mission_s"] is not None
+    assert out["t_mission_s"] is not None
     # the mission took sim time t_mission_s in ~t_mission_s / 10 of wall time: the clock ran fast
     assert out["wall_s"] < out["t_mission_s"] / 3, (out["wall_s"], out["t_mission_s"])
