@@ -118,3 +118,15 @@ def test_cpt_doctor_names_what_failed_in_one_line(monkeypatch, capsys):
     out = capsys.readouterr()
     assert json.loads(out.out)["ok"] is False
     assert out.err.strip().splitlines() == ["cpt doctor: error: 3 of 5 messages came back from the relay"]
+
+
+def test_cpt_doctor_blames_serialisation_alone_when_the_exchange_was_fine(monkeypatch, capsys):
+    from cpt_bringup.cli import doctor
+
+    monkeypatch.setattr(doctor, "serialisation_roundtrip", lambda: {"Odometry": True, "GuidanceCommand": False})
+    monkeypatch.setattr(doctor, "relay_exchange", lambda count, timeout: {
+        "sent": count, "received": count, "in_order": True, "discovery_s": 0.1, "matched_s": 0.2, "probes": 1,
+        "relay_pid": 0})
+    assert cpt_main(["doctor", "--json"]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "cpt doctor: error: serialisation failed for GuidanceCommand"]

@@ -58,6 +58,12 @@ def relay_exchange(count: int, timeout: float) -> dict:
         procs.stop(child)
 
 
+def _check_alive(child) -> None:
+    """A relay that died is said at once, with its last words, not after the full timeout."""
+    if child.poll() is not None:
+        raise CptError(f"cpt_relay_node exited with {child.returncode}: {child.stderr.read().strip()[-300:]}", 1)
+
+
 PROBE = "doctor_probe"
 PROBE_PERIOD_S = 0.25
 
@@ -83,14 +89,14 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
                              lambda m: (probes if m.behavior == PROBE else got).append(m), qos)
     t0 = time.monotonic()
     while pub.get_subscription_count() == 0 or node.count_publishers("/cpt_doctor/back") == 0:
-        if child.poll() is not None:
-            raise CptError(f"cpt_relay_node exited with {child.returncode}: {child.stderr.read().strip()[-300:]}", 1)
+        _check_alive(child)
         if time.monotonic() - t0 > timeout:
             raise CptError(f"cpt_relay_node not discovered within {timeout:.0f} s (DDS discovery)", 1)
         rclpy.spin_once(node, timeout_sec=0.05)
     t_discover = time.monotonic() - t0
     sent_probes, t_probe = 0, 0.0
     while not probes:
+        _check_alive(child)
         if time.monotonic() - t0 - t_discover > timeout:
             raise CptError(f"cpt_relay_node was discovered but none of {sent_probes} probes came back "
                            f"within {timeout:.0f} s (DDS matching)", 1)
@@ -129,7 +135,10 @@ def run(args) -> int:
         print("  result:", "ok" if ok else "FAILED")
     if not ok:
         bad = [n for n, good in ser.items() if not good]
-        print("cpt doctor: error: " + (f"serialisation failed for {', '.join(bad)}; " if bad else "")
-              + f"{ex['received']} of {ex['sent']} messages came back from the relay"
-              + ("" if ex["received"] != ex["sent"] else " but out of order"), file=sys.stderr)
+        what = [f"serialisation failed for {', '.join(bad)}"] if bad else []
+        if ex["received"] != ex["sent"]:
+            what.append(f"{ex['received']} of {ex['sent']} messages came back from the relay")
+        elif not ex["in_order"]:
+            what.append(f"the {ex['sent']} messages came back from the relay out of order")
+        print("cpt doctor: error: " + "; ".join(what), file=sys.stderr)
     return 0 if ok else 1
