@@ -1,0 +1,49 @@
+"""The tests' one way to wait (``cpt_ros.waits``): for a condition, failing by name. ROS-free."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import pytest
+
+from cpt_ros.waits import DiagnosticsLog, wait_until
+
+
+def test_wait_until_returns_the_conditions_value_once_it_holds():
+    calls = []
+    assert wait_until(lambda: len(calls) >= 3 and "done", "three steps", step=lambda: calls.append(1)) == "done"
+    assert len(calls) == 3
+
+
+def test_wait_until_fails_naming_what_never_came_and_the_detail():
+    with pytest.raises(AssertionError, match=r"the reply: not within 0\.05 s \(seen: 0\)"):
+        wait_until(lambda: False, "the reply", deadline_s=0.05, detail=lambda: "seen: 0")
+
+
+def test_wait_until_fails_at_once_when_a_process_it_depends_on_has_exited():
+    p = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])
+    p.wait()
+    with pytest.raises(AssertionError, match="the node is up: never came, a process exited 3"):
+        wait_until(lambda: False, "the node is up", procs=[p], deadline_s=600)
+
+
+def _array(name: str, **values):
+    return SimpleNamespace(status=[SimpleNamespace(name=name, values=[SimpleNamespace(key=k, value=str(v))
+                                                                      for k, v in values.items()])])
+
+
+def test_diagnostics_log_keeps_each_nodes_latest_counters_and_says_when_they_are_reached():
+    log = DiagnosticsLog()
+    assert log.of("cpt_arbiter") == {} and not log.reached("cpt_arbiter", {})
+    log(_array("/cpt_arbiter", **{"rejected x": 1}))
+    log(_array("/auv1/cpt_find_plume", ticks=4))
+    log(_array("/cpt_arbiter", **{"rejected x": 3, "ticks": 9}))
+    assert log.count("cpt_arbiter", "rejected x") == 3 and log.messages("cpt_arbiter") == 2
+    assert log.reached("cpt_arbiter", {}) and log.reached("cpt_arbiter", {"rejected x": 3, "ticks": 9})
+    assert not log.reached("cpt_arbiter", {"rejected x": 4})
+    assert log.of("cpt_find_plume") == {"ticks": "4"} and log.count("cpt_find_plume", "stale") == 0
+    assert not log.reached("find_plume", {})  # the last part of the name, not a substring
+    with pytest.raises(AssertionError, match=r"cpt_arbiter's diagnostics counting \{'rejected x': 4\}"):
+        log.wait("cpt_arbiter", {"rejected x": 4}, deadline_s=0.05)
