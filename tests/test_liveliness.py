@@ -15,6 +15,7 @@ from std_msgs.msg import String
 from cpt_ros.liveliness import Liveliness
 from cpt_ros.node import lean_for_lockstep
 from cpt_ros.qos import COMMANDS, LIVELINESS_LEASE_S
+from cpt_ros.waits import wait_until
 
 #: a writer that never publishes: only its participant's automatic liveliness speaks for it
 WRITER = """
@@ -45,21 +46,22 @@ def test_a_lean_lockstep_reader_follows_a_silent_writers_liveliness(ros_context,
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
 
-    def spin_until(cond, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            ex.spin_once(timeout_sec=0.05)
-        return cond()
+    def step():
+        ex.spin_once(timeout_sec=0.05)
 
     try:
-        assert spin_until(lambda: sub.get_publisher_count() > 0, 30.0), "writer never matched"
+        wait_until(lambda: sub.get_publisher_count() > 0, "the writer matched", step, procs=[child])
         assert live.alive("x")  # matched, not yet asserted: waited for, not masked
-        assert spin_until(lambda: "x" in live._alive, 3 * LIVELINESS_LEASE_S), "no liveliness event"
+        wait_until(lambda: "x" in live._alive, "the writer's first liveliness event", step)
         assert live.alive("x")
+        t0 = time.monotonic()  # before the stop: a late test process can only make the wait look longer
         os.kill(child.pid, signal.SIGSTOP)
-        t0 = time.monotonic()
-        assert spin_until(lambda: not live.alive("x"), 3 * LIVELINESS_LEASE_S)
-        assert time.monotonic() - t0 > 0.5 * LIVELINESS_LEASE_S  # the lease, not an instant verdict
+        # the DDS verdict (alive_count 0) while the writer's endpoint still lingers in the graph (until its
+        # participant's lease, ~20 s): what tells a stopped writer from a live one, in place of a bound
+        wait_until(lambda: live._alive.get("x") == 0, "the stopped writer's liveliness lost", step)
+        assert not live.alive("x") and sub.get_publisher_count() > 0
+        # a lower bound, not a deadline: load can only lengthen it; the verdict is the lease's, not instant
+        assert time.monotonic() - t0 > 0.5 * LIVELINESS_LEASE_S
     finally:
         os.kill(child.pid, signal.SIGCONT)
         ex.remove_node(node)
@@ -75,14 +77,17 @@ class _Sub:
 
 
 def test_alive_prefers_the_dds_verdict_then_the_last_message_then_the_match():
-    live = Liveliness(lease=0.2)
+    clock = [100.0]  # s: the test's own clock, moved by hand past the lease
+    live = Liveliness(lease=0.2, now=lambda: clock[0])
     live._subs["a"] = _Sub(1)
     assert live.alive("a")  # matched, never heard
     live._subs["a"] = _Sub(0)
     assert not live.alive("a")
     live.heard("a")
     assert live.alive("a")
-    time.sleep(0.25)
+    clock[0] += 0.19
+    assert live.alive("a")  # heard within the lease
+    clock[0] += 0.02
     assert not live.alive("a")  # heard once, silent past the lease: the match no longer counts
     live._alive["a"] = 1
     assert live.alive("a")

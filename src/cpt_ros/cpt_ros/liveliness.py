@@ -15,6 +15,7 @@ alive (``heard``), and so does a matched writer not yet heard at all: a layer sl
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 
@@ -25,13 +26,15 @@ __all__ = ["Liveliness", "behind_reporter"]
 
 class Liveliness:
     """``callbacks(name)`` for a subscription, ``heard(name)`` on each of its messages; ``alive(name)``:
-    True while one of its writers is alive."""
+    True while one of its writers is alive. ``now``: the wall clock a message's age is read on
+    (seconds; a test passes a clock of its own)."""
 
-    def __init__(self, lease: float = LIVELINESS_LEASE_S):
+    def __init__(self, lease: float = LIVELINESS_LEASE_S, now: Callable[[], float] = time.monotonic):
         self._alive: dict[str, int] = {}
         self._heard: dict[str, float] = {}
         self._subs: dict[str, object] = {}
         self.lease = lease
+        self._now = now
 
     def callbacks(self, name: str) -> SubscriptionEventCallbacks:
         def changed(info) -> None:
@@ -46,13 +49,13 @@ class Liveliness:
         return sub
 
     def heard(self, name: str) -> None:
-        self._heard[name] = time.monotonic()
+        self._heard[name] = self._now()
 
     def alive(self, name: str) -> bool:
         if name in self._alive:
             return self._alive[name] > 0
         if name in self._heard:
-            return time.monotonic() - self._heard[name] < self.lease
+            return self._now() - self._heard[name] < self.lease
         sub = self._subs.get(name)
         return sub is not None and sub.get_publisher_count() > 0
 
