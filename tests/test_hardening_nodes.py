@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 from cpt_bringup import procs
 from cpt_interfaces.msg import GuidanceCommand
 from cpt_ros.qos import COMMANDS
+from cpt_ros.waits import DiagnosticsLog, wait_until
 from cpt_ros.wire import ns_to_stamp, quaternion_from_yaw
 
 pytestmark = pytest.mark.graph
@@ -28,21 +29,27 @@ class Probe:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.guidance: list[GuidanceCommand] = []
-        self.diags: dict[str, dict[str, str]] = {}
-        self.node.create_subscription(GuidanceCommand, "/cpt/guidance", self.guidance.append, QOS)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QOS)
+        self.diag = DiagnosticsLog()
+        self.guidance_sub = self.node.create_subscription(GuidanceCommand, "/cpt/guidance", self.guidance.append, QOS)
+        self.diag_sub = self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diag, QOS)
         self.clock = self.node.create_publisher(Clock, "/clock", QOS)
         self.odom = self.node.create_publisher(Odometry, "/nav/odom", QOS)
         self.cmd = self.node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", COMMANDS)
 
-    def _on_diag(self, arr):
-        for st in arr.status:
-            self.diags[st.name] = {kv.key: kv.value for kv in st.values}
+    def step(self) -> None:
+        self.ex.spin_once(timeout_sec=0.01)
 
     def spin(self, seconds: float) -> None:
+        """Spin for ``seconds``: the pace of a sensor stream, never a wait for something."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
+            self.step()
+
+    def matched(self, proc, pubs, subs) -> None:
+        """Wait until the probe's publishers ``pubs`` and subscriptions ``subs`` have matched the node's."""
+        wait_until(lambda: all(pub.get_subscription_count() > 0 for pub in pubs)
+                   and all(sub.get_publisher_count() > 0 for sub in subs),
+                   "the node's endpoints matched the probe's", self.step, procs=[proc])
 
     def tick(self, ns: int, yaw: float = 0.5) -> None:
         c = Clock()
@@ -62,14 +69,14 @@ class Probe:
         m.header.stamp.sec, m.header.stamp.nanosec = ns_to_stamp(ns)
         self.cmd.publish(m)
 
-    def answer(self, ns: int, seconds: float = 10.0) -> GuidanceCommand | None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            got = [g for g in self.guidance if g.header.stamp.sec * S + g.header.stamp.nanosec == ns]
-            if got:
-                return got[-1]
-            self.spin(0.02)
-        return None
+    def answered(self, ns: int) -> GuidanceCommand | None:
+        """The guidance stamped ``ns`` received so far, if any."""
+        got = [g for g in self.guidance if g.header.stamp.sec * S + g.header.stamp.nanosec == ns]
+        return got[-1] if got else None
+
+    def answer(self, ns: int) -> GuidanceCommand:
+        """Wait for the guidance stamped ``ns``."""
+        return wait_until(lambda: self.answered(ns), f"the guidance of tick {ns / S:.1f} s", self.step)
 
 
 def test_lockstep_arbiter_takes_its_tick_only_from_the_simulators_clock(ros_context, spawn):
@@ -79,20 +86,19 @@ def test_lockstep_arbiter_takes_its_tick_only_from_the_simulators_clock(ros_cont
     p = spawn([procs.executable("cpt_arbiter_node"), "--ros-args", "-p", "inputs:=[find_plume]", "-p", "lockstep:=true",
                "-p", "reliable_sensors:=true", "-p", "lockstep_guard:=1.0"])
     pr = Probe(ros_context)
-    t0 = time.monotonic()
-    while pr.odom.get_subscription_count() == 0 or pr.clock.get_subscription_count() == 0 \
-            or pr.cmd.get_subscription_count() == 0:
-        assert time.monotonic() - t0 < 30 and p.poll() is None, "arbiter not up"
-        pr.spin(0.05)
-    pr.spin(0.5)
+    pr.matched(p, (pr.odom, pr.clock, pr.cmd), (pr.guidance_sub, pr.diag_sub))
+    arbiter = "cpt_arbiter"
     k = 100 * S
     pr.tick(k)
     pr.command(k)
     first = pr.answer(k)
-    assert first is not None and first.behavior == "find_plume" and first.speed == 2.5
-    pr.send_odom(k + 1000 * S, quaternion_from_yaw(0.5))  # the issue's future stamp
-    pr.spin(2.5)  # longer than lockstep_guard: before, the future tick was forced through as a safe stop
-    assert pr.answer(k + 1000 * S, seconds=0.1) is None
+    assert first.behavior == "find_plume" and first.speed == 2.5
+    future = k + 1000 * S
+    pr.send_odom(future, quaternion_from_yaw(0.5))  # the issue's future stamp
+    # before, the future stamp became a tick, forced through as a safe stop after lockstep_guard: now
+    # it is rejected, and that counter (not a wait past the guard) is what says it has been handled
+    pr.diag.wait(arbiter, {"rejected nav/odom: stamp ahead of the simulator's clock": 1}, pr.step)
+    assert pr.answered(future) is None
     for j in range(1, 6):
         tk = k + j * S // 10
         pr.tick(tk, yaw=0.5)
@@ -103,8 +109,10 @@ def test_lockstep_arbiter_takes_its_tick_only_from_the_simulators_clock(ros_cont
         got = pr.answer(tk)
         assert got is not None and got.behavior == "find_plume" and got.speed == 2.5, (j, got)
     assert all(g.speed >= 0.0 for g in pr.guidance)
-    pr.spin(1.5)
-    d = next(v for k_, v in pr.diags.items() if k_.endswith("cpt_arbiter"))
+    assert pr.answered(future) is None  # five real ticks later, still never a tick of its own
+    d = pr.diag.wait(arbiter, {"rejected cpt/cmd/find_plume: negative speed": 5,
+                               "rejected cpt/cmd/find_plume: stamp ahead of the simulator's clock": 5,
+                               "rejected nav/odom: orientation not a unit quaternion": 5}, pr.step)
     assert int(d["rejected nav/odom: stamp ahead of the simulator's clock"]) == 1, d
     assert int(d["rejected cpt/cmd/find_plume: negative speed"]) == 5, d
     assert int(d["rejected cpt/cmd/find_plume: stamp ahead of the simulator's clock"]) == 5, d
@@ -125,12 +133,8 @@ def test_a_future_stamped_odometry_message_does_not_end_a_free_running_behavior(
     cur = pr.node.create_publisher(TwistStamped, "/sensors/current", QOS)
     conc = pr.node.create_publisher(Concentration, "/sensors/fluorometer", QOS)
     cmds: list[GuidanceCommand] = []
-    pr.node.create_subscription(GuidanceCommand, "/cpt/cmd/find_plume", cmds.append, QOS)
-    t0 = time.monotonic()
-    while conc.get_subscription_count() == 0 or pr.odom.get_subscription_count() == 0:
-        assert time.monotonic() - t0 < 30 and p.poll() is None
-        pr.spin(0.05)
-    pr.spin(0.3)
+    cmd_sub = pr.node.create_subscription(GuidanceCommand, "/cpt/cmd/find_plume", cmds.append, QOS)
+    pr.matched(p, (cur, conc, pr.odom), (cmd_sub, pr.diag_sub))
 
     def good(ns=None):
         ns = ns or pr.node.get_clock().now().nanoseconds
@@ -143,16 +147,22 @@ def test_a_future_stamped_odometry_message_does_not_end_a_free_running_behavior(
         m.header.stamp.sec, m.header.stamp.nanosec = ns_to_stamp(ns)
         conc.publish(m)
 
-    good()
-    pr.spin(0.3)
+    def stream() -> None:  # good data at 10 Hz
+        good()
+        pr.spin(0.1)
+
+    # the streams are in once Find-Plume bids on them (before, its ticks are inactive: no samples yet)
+    wait_until(lambda: any(c.active for c in cmds), "an active Find-Plume command on good data", stream, procs=[p])
     pr.send_odom(pr.node.get_clock().now().nanoseconds + 1000 * S, quaternion_from_yaw(0.0))
     n_bad = len(cmds)
     for _ in range(20):
-        good()
-        pr.spin(0.1)
-    pr.spin(1.5)
+        stream()
+    wait_until(lambda: sum(c.active for c in cmds[n_bad:]) >= 10, "Find-Plume bidding after the future stamp",
+               pr.step, procs=[p])
     assert p.poll() is None
-    d = next(v for k_, v in pr.diags.items() if k_.endswith("cpt_find_plume"))
+    # the diagnostics of a tick no earlier than the last bid received: every good sample before it counted
+    n_active = sum(c.active for c in cmds)
+    d = pr.diag.wait("cpt_find_plume", {"rejected nav/odom: stamp ahead of the clock": 1, "active ticks": n_active},
+                     pr.step)
     assert int(d.get("rejected nav/odom: stamp ahead of the clock", 0)) == 1, d
     assert not any("backwards" in key for key in d), d
-    assert sum(c.active for c in cmds[n_bad:]) >= 10, "Find-Plume stopped bidding after the future stamp"
