@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from cpt_bringup import procs
 from cpt_bringup.core.layers import LAYERS, by_name
 from cpt_interfaces.msg import Concentration, GuidanceCommand
+from cpt_ros.waits import DiagnosticsLog, Lines, wait_until
 from cpt_ros.wire import quaternion_from_yaw
 
 pytestmark = pytest.mark.graph
@@ -57,19 +58,14 @@ class Vehicle:
         m.header.stamp, m.header.frame_id = stamp, "base_link"
         self.conc.publish(m)
 
+    def step(self):
+        self.ex.spin_once(timeout_sec=0.01)
+
     def spin(self, seconds):
+        """Spin for ``seconds``: the pace of the sensor streams, never a wait for something."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
-
-
-def _diag_counts(msgs, node_name):
-    out = {}
-    for arr in msgs:
-        for st in arr.status:
-            if node_name in st.name:
-                out.update({kv.key: kv.value for kv in st.values})
-    return out
+            self.step()
 
 
 @pytest.mark.parametrize("layer", [la.name for la in LAYERS])
@@ -80,17 +76,21 @@ def test_bad_sensor_messages_are_rejected_counted_and_survived(layer, ros_contex
     p = spawn([procs.executable(by_name(layer).executable), "--ros-args", "-p", "reliable_sensors:=true"])
     veh = Vehicle(ros_context, "/sensors/")
     veh.odom = veh.node.create_publisher(Odometry, "/nav/odom", RELIABLE)
-    cmds, diags = [], []
-    veh.node.create_subscription(GuidanceCommand, f"/cpt/cmd/{layer}", cmds.append, RELIABLE)
-    veh.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, RELIABLE)
-    t0 = time.monotonic()
-    while veh.conc.get_subscription_count() == 0 or veh.odom.get_subscription_count() == 0:
-        assert time.monotonic() - t0 < 30
-        veh.spin(0.05)
-    veh.spin(0.3)
+    cmds, diags = [], DiagnosticsLog()
+    subs = [veh.node.create_subscription(GuidanceCommand, f"/cpt/cmd/{layer}", cmds.append, RELIABLE),
+            veh.node.create_subscription(DiagnosticArray, "/diagnostics", diags, RELIABLE)]
+    wait_until(lambda: all(pub.get_subscription_count() > 0 for pub in (veh.odom, veh.cur, veh.conc))
+               and all(sub.get_publisher_count() > 0 for sub in subs), f"cpt_{layer}'s endpoints matched",
+               veh.step, procs=[p])
+    node = f"cpt_{layer}"
     good = dict(x=50.0, y=0.0, yaw=0.0, u=2.0, v=0.0, c=0.0)
-    veh.publish(**good)
-    veh.spin(0.3)
+
+    def stream():  # good data at 10 Hz
+        veh.publish(**good)
+        veh.spin(0.1)
+
+    # the streams are in once the node has stepped on them (a tick with every input fresh)
+    wait_until(lambda: diags.count(node, "ticks") > 0, f"a tick of {node} on good data", stream, procs=[p])
     veh.publish(**{**good, "c": math.nan})
     veh.publish(**{**good, "c": math.inf})
     for k in range(40):  # background noise below zero (a valid reading) and garbage, each value different
@@ -101,11 +101,18 @@ def test_bad_sensor_messages_are_rejected_counted_and_survived(layer, ros_contex
     veh.publish(**good, stamp=old)  # stamps go backwards on all three topics
     n_bad = len(cmds)
     for _ in range(15):  # good data again: the node keeps commanding
-        veh.publish(**good)
-        veh.spin(0.1)
-    veh.spin(1.5)  # one diagnostics period
+        stream()
+    wait_until(lambda: len(cmds) >= n_bad + 10, "the node answering after the bad data", veh.step, procs=[p])
+    wanted = {"rejected sensors/fluorometer: non-finite concentration": 2,
+              "fluorometer readings below zero (used as they are)": 10, "rejected nav/odom: non-finite pose": 1}
+
+    def counted():  # the diagnostics that count the bad data: it has all been handled by then
+        c = diags.of(node)
+        return c if diags.reached(node, wanted) and any("stamp went backwards" in k for k in c) else None
+
+    counts = wait_until(counted, f"{node}'s diagnostics counting the bad data", veh.step, procs=[p],
+                        detail=lambda: diags.of(node))
     assert p.poll() is None, "node died on bad input"
-    counts = _diag_counts(diags, f"cpt_{layer}")
     assert int(counts.get("rejected sensors/fluorometer: non-finite concentration", 0)) >= 2
     assert int(counts.get("fluorometer readings below zero (used as they are)", 0)) >= 10  # valid, counted
     assert not any("negative" in k for k in counts), counts
@@ -135,15 +142,15 @@ def test_no_sim_graph_runs_on_remapped_vehicle_topics_and_declares(ros_context, 
          "--set", "behaviors.lambda_s=0.5", "--set", "mission.home_radius=5", "--keep-alive"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain),
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    err = Lines(launcher.stderr)
     try:
         veh = Vehicle(ros_context, "/auv/")
         guidance, declared = [], []
-        veh.node.create_subscription(GuidanceCommand, "/cpt/guidance", guidance.append, RELIABLE)
+        guidance_sub = veh.node.create_subscription(GuidanceCommand, "/cpt/guidance", guidance.append, RELIABLE)
         veh.node.create_subscription(PointStamped, "/cpt/declared_source", declared.append, LATCHED)
-        t0 = time.monotonic()
-        while veh.odom.get_subscription_count() < 5 or veh.conc.get_subscription_count() < 4:
-            assert time.monotonic() - t0 < 60, launcher.stderr.read() if launcher.poll() is not None else "slow"
-            veh.spin(0.1)
+        wait_until(lambda: veh.odom.get_subscription_count() >= 5 and veh.conc.get_subscription_count() >= 4
+                   and guidance_sub.get_publisher_count() >= 1, "the graph's readers of the vehicle matched",
+                   veh.step, procs=[launcher], detail=lambda: err.text[-2000:])
         # plume contacts at six points around P = (20, 0): 0.3 s in the plume, then 0.8 s out (> lambda)
         pts = [(19.0, -0.5), (20.5, 0.5), (21.0, -0.2), (19.5, 0.8), (20.2, -0.8), (20.8, 0.1)]
         for x, y in pts + pts[:2]:
@@ -152,30 +159,35 @@ def test_no_sim_graph_runs_on_remapped_vehicle_topics_and_declares(ros_context, 
                 veh.spin(0.1)
             if declared:
                 break
-        t1 = time.monotonic()
-        while not declared and time.monotonic() - t1 < 10:
-            veh.publish(21.0, 0.0, math.pi, 2.0, 0.0, 0.0)
+
+        def stay(x, y, yaw):  # the vehicle's streams at 10 Hz, at one pose
+            veh.publish(x, y, yaw, 2.0, 0.0, 0.0)
             veh.spin(0.1)
-        assert declared, "no declaration from the LCDPs"
+
+        wait_until(lambda: declared, "a declaration from the LCDPs", lambda: stay(21.0, 0.0, math.pi), procs=[launcher])
         d = declared[-1].point
         mx, my = sum(p[0] for p in pts) / 6, sum(p[1] for p in pts) / 6
         assert math.hypot(d.x - mx, d.y - my) < 1.0
         assert any(g.active and g.behavior in ("maintain_plume", "reacquire_plume", "find_plume") for g in guidance)
         # the Declare-Source layer now drives home; arrive there and the mission completes
-        for _ in range(30):
-            veh.publish(80.0, -30.0, 0.0, 2.0, 0.0, 0.0)
-            veh.spin(0.1)
-        assert any(g.behavior == "declare_source" for g in guidance)
-        for _ in range(30):  # --keep-alive: complete, yet the graph stays up and holds the vehicle
-            veh.publish(80.0, -30.0, 0.0, 2.0, 0.0, 0.0)
-            veh.spin(0.1)
-        assert launcher.poll() is None, "--keep-alive: the launcher left after completion"
+        def home():
+            stay(80.0, -30.0, 0.0)
+
+        wait_until(lambda: any(g.behavior == "declare_source" for g in guidance), "Declare-Source driving home",
+                   home, procs=[launcher])
+        # --keep-alive: complete, yet the graph stays up and holds the vehicle; the launcher's own line says
+        # it has seen the completion and stays (procs: it must not leave meanwhile)
+        wait_until(lambda: err.has("--keep-alive: the graph stays up") and guidance[-1].behavior == "hold",
+                   "the launcher keeping the graph up after completion, the arbiter holding", home,
+                   procs=[launcher], detail=lambda: (guidance[-1].behavior, err.text[-2000:]))
         assert guidance[-1].behavior == "hold" and guidance[-1].speed == 0.0
         launcher.send_signal(signal.SIGINT)
-        out, err = launcher.communicate(timeout=60)
+        launcher.wait(timeout=60)
+        out = launcher.stdout.read()
     finally:
         if launcher.poll() is None:
             procs.stop(launcher)
+    err = err.all()
     assert launcher.returncode == 0, err
     result = json.loads(out)
     assert result["declared"] == pytest.approx([d.x, d.y])
@@ -211,7 +223,7 @@ def test_a_runtime_parameter_change_is_refused_with_a_reason(ros_context, spawn)
 def test_arbiter_locks_mask_lower_inputs_through_the_node(ros_context, spawn):
     """A lock on cpt/lock/pause (priority of declare_source) masks find_plume: safe stop; released, the
     find_plume command wins again (twist_mux semantics, timer mode on wall time)."""
-    spawn([procs.executable("cpt_arbiter_node"), "--ros-args", "-p", "inputs:=[find_plume,declare_source]",
+    arbiter = spawn([procs.executable("cpt_arbiter_node"), "--ros-args", "-p", "inputs:=[find_plume,declare_source]",
            "-p", "timeouts:=[5.0,5.0]", "-p", "locks:=[pause]", "-p", "lock_priorities:=[1]"])
     from std_msgs.msg import Bool
 
@@ -224,33 +236,31 @@ def test_arbiter_locks_mask_lower_inputs_through_the_node(ros_context, spawn):
     got: list[GuidanceCommand] = []
     node.create_subscription(GuidanceCommand, "/cpt/guidance", got.append, RELIABLE)
 
-    def spin(seconds):
-        end = time.monotonic() + seconds
+    def navigation():  # the vehicle's odometry, at every spin
+        o = Odometry()
+        o.header.stamp = node.get_clock().now().to_msg()
+        o.pose.pose.orientation.w = 1.0
+        odom.publish(o)
+        ex.spin_once(timeout_sec=0.01)
+
+    wait_until(lambda: cmd.get_subscription_count() > 0 and lock.get_subscription_count() > 0 and got,
+               "the arbiter up and commanding", navigation, procs=[arbiter])
+
+    def find_plume():  # Find-Plume's bid, every 50 ms
+        m = GuidanceCommand(behavior="find_plume", active=True, heading=1.0, speed=2.5)
+        m.header.stamp = node.get_clock().now().to_msg()
+        cmd.publish(m)
+        end = time.monotonic() + 0.05
         while time.monotonic() < end:
-            o = Odometry()
-            o.header.stamp = node.get_clock().now().to_msg()
-            o.pose.pose.orientation.w = 1.0
-            odom.publish(o)
-            ex.spin_once(timeout_sec=0.01)
+            navigation()
 
-    t0 = time.monotonic()
-    while cmd.get_subscription_count() == 0 or lock.get_subscription_count() == 0 or not got:
-        assert time.monotonic() - t0 < 30, "arbiter not up"
-        spin(0.05)
+    def guidance(behavior):
+        return wait_until(lambda: got[-1].behavior == behavior and got[-1], f"{behavior} on cpt/guidance", find_plume,
+                          procs=[arbiter], detail=lambda: got[-1])
 
-    def send_and_watch(seconds=0.6):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            m = GuidanceCommand(behavior="find_plume", active=True, heading=1.0, speed=2.5)
-            m.header.stamp = node.get_clock().now().to_msg()
-            cmd.publish(m)
-            spin(0.05)
-        return got[-1]
-
-    assert send_and_watch().behavior == "find_plume"
+    guidance("find_plume")
     lock.publish(Bool(data=True))
-    last = send_and_watch()
-    assert last.behavior == "stop" and last.speed == 0.0
+    assert guidance("stop").speed == 0.0
     lock.publish(Bool(data=False))
-    assert send_and_watch().behavior == "find_plume"
+    guidance("find_plume")
     node.destroy_node()

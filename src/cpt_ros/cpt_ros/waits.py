@@ -13,12 +13,13 @@ helper serves an rclpy executor, a child's log file and a scheduler file alike.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
-__all__ = ["DEADLINE_S", "POLL_S", "DiagnosticsLog", "wait_until"]
+__all__ = ["DEADLINE_S", "POLL_S", "DiagnosticsLog", "Lines", "wait_until"]
 
 #: s a wait may take before it fails: far beyond what any awaited event takes on an idle machine
 #: (discovery, a match, a diagnostics period: about a second), so only an event that never comes fails
@@ -102,3 +103,30 @@ class DiagnosticsLog:
         wait_until(lambda: self.reached(node, counts), f"{node}'s diagnostics counting {counts}", step,
                    detail=lambda: self.of(node), **kw)
         return self.of(node)
+
+
+class Lines:
+    """A text stream's lines as they come (a child process's stderr), read on a thread of their own,
+    so a test waits until a line has appeared (``has``) without blocking on the pipe."""
+
+    def __init__(self, stream) -> None:
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            self.lines.append(line)
+
+    def has(self, text: str) -> bool:
+        return any(text in line for line in list(self.lines))
+
+    @property
+    def text(self) -> str:
+        """What has been read so far."""
+        return "".join(list(self.lines))
+
+    def all(self, timeout: float = DEADLINE_S) -> str:
+        """Everything, once the stream has ended (its process has exited); what was read by ``timeout``."""
+        self._thread.join(timeout)
+        return self.text

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from cpt_ros.waits import DiagnosticsLog, wait_until
+from cpt_ros.waits import DiagnosticsLog, Lines, wait_until
 
 
 def test_wait_until_returns_the_conditions_value_once_it_holds():
@@ -47,3 +47,14 @@ def test_diagnostics_log_keeps_each_nodes_latest_counters_and_says_when_they_are
     assert not log.reached("find_plume", {})  # the last part of the name, not a substring
     with pytest.raises(AssertionError, match=r"cpt_arbiter's diagnostics counting \{'rejected x': 4\}"):
         log.wait("cpt_arbiter", {"rejected x": 4}, deadline_s=0.05)
+
+
+def test_lines_are_read_as_they_come_and_all_of_them_once_the_stream_ends():
+    p = subprocess.Popen([sys.executable, "-c", "import sys, time; print('up', flush=True); sys.stdin.read(); "
+                          "print('bye')"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    out = Lines(p.stdout)
+    wait_until(lambda: out.has("up"), "the first line", deadline_s=600)
+    assert out.text == "up\n"
+    p.stdin.close()
+    p.wait()
+    assert out.all() == "up\nbye\n"
