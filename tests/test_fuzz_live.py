@@ -28,6 +28,7 @@ from rosgraph_msgs.msg import Clock
 from cpt_bringup import procs
 from cpt_interfaces.msg import Concentration, GuidanceCommand
 from cpt_ros.qos import COMMANDS
+from cpt_ros.waits import DiagnosticsLog, wait_until
 from cpt_ros.wire import ns_to_stamp, quaternion_from_yaw
 
 pytestmark = pytest.mark.graph
@@ -36,6 +37,14 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # matches t
 SEED = 2
 FLOOD = 2  # per round: ~200 messages/s (500/s passed at load 12 and masked 3 ticks at load 15 on 2 cores)
 S = 1_000_000_000
+#: node -> the rejections of every round it must count
+REJECTED = {
+    "cpt_arbiter": ["rejected cpt/cmd/find_plume: negative speed", "rejected cpt/cmd/maintain_plume: speed above the maximum",
+                    "rejected cpt/cmd/maintain_plume: stamp ahead of the simulator's clock",
+                    "rejected nav/odom: orientation not a unit quaternion"],
+    "cpt_find_plume": ["rejected nav/odom: stamp ahead of the clock", "rejected sensors/current: stamp ahead of the clock"],
+    "cpt_sim": ["rejected cpt/guidance: stamped ahead of the simulator's clock"],
+}
 
 
 def _stamp(msg, ns: int) -> None:
@@ -51,8 +60,8 @@ class Injector:
         self.ex.add_node(self.node)
         self.tick = None
         self.node.create_subscription(Clock, "/clock", self._on_clock, QOS)
-        self.diags: dict[str, dict[str, str]] = {}
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QOS)
+        self.diag = DiagnosticsLog()
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diag, QOS)
         pub = self.node.create_publisher
         self.odom = pub(Odometry, "/nav/odom", QOS)
         self.cur = pub(TwistStamped, "/sensors/current", QOS)
@@ -64,10 +73,6 @@ class Injector:
 
     def _on_clock(self, msg) -> None:
         self.tick = msg.clock.sec * S + msg.clock.nanosec
-
-    def _on_diag(self, arr) -> None:
-        for st in arr.status:
-            self.diags[st.name] = {kv.key: kv.value for kv in st.values}
 
     def odometry(self, ns: int, q=None) -> None:
         o = Odometry()
@@ -106,10 +111,14 @@ class Injector:
             self.conc.publish(m)
         self.sent += 9 + flood
 
+    def step(self) -> None:
+        self.ex.spin_once(timeout_sec=0.002)
+
     def spin(self, seconds: float) -> None:
+        """Spin for ``seconds``: the injection's pace, never a wait for something."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.002)
+            self.step()
 
 
 @pytest.mark.parametrize("flood", [0, FLOOD])
@@ -125,17 +134,20 @@ def test_a_lockstep_mission_under_injection_equals_the_runner(flood, ros_context
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     inj = Injector(ros_context)
     try:
-        t0 = time.monotonic()
-        while inj.tick is None:  # the mission has started: inject while it runs
-            assert launch.poll() is None, launch.communicate()[1][-2000:]
-            assert time.monotonic() - t0 < 120, "no /clock from the simulator"
-            inj.spin(0.05)
+        # the mission has started: inject while it runs
+        wait_until(lambda: inj.tick is not None, "/clock from the simulator", inj.step, deadline_s=120, procs=[launch])
         k = 0
         while launch.poll() is None and k < 400:
             inj.round(k, flood)
             inj.spin(0.01)
             k += 1
-        inj.spin(1.5)  # the last diagnostics
+        # each node's next diagnostics, carrying every rejection asserted below, while the graph still runs
+        # (a mission that ended first sends none: the assertions below then say what is missing)
+        sent = {n: inj.diag.messages(n) for n in REJECTED}
+        wait_until(lambda: launch.poll() is not None or all(
+            inj.diag.messages(n) > sent[n] and inj.diag.reached(n, dict.fromkeys(keys, 1))
+            for n, keys in REJECTED.items()), "the diagnostics counting the injections", inj.step,
+            detail=lambda: {n: inj.diag.of(n) for n in REJECTED})
         out, err = launch.communicate(timeout=400)
     finally:
         if launch.poll() is None:
@@ -152,16 +164,11 @@ def test_a_lockstep_mission_under_injection_equals_the_runner(flood, ros_context
         for key in ("outcome", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed"):
             assert a[key] == b[key], (key, a[key], b[key])
         assert a["declared"] is not None and math.dist(a["declared"], b["declared"]) <= 1e-9
-    arb = next(v for k_, v in inj.diags.items() if k_.endswith("cpt_arbiter"))
-    fp = next(v for k_, v in inj.diags.items() if k_.endswith("cpt_find_plume"))
-    assert int(arb.get("rejected cpt/cmd/find_plume: negative speed", 0)) > 0, arb
-    assert int(arb.get("rejected cpt/cmd/maintain_plume: speed above the maximum", 0)) > 0, arb
-    assert int(arb.get("rejected cpt/cmd/maintain_plume: stamp ahead of the simulator's clock", 0)) > 0, arb
-    assert int(arb.get("rejected nav/odom: orientation not a unit quaternion", 0)) > 0, arb
-    assert int(fp.get("rejected nav/odom: stamp ahead of the clock", 0)) > 0, fp
-    assert int(fp.get("rejected sensors/current: stamp ahead of the clock", 0)) > 0, fp
+    for n, keys in REJECTED.items():
+        d = inj.diag.of(n)
+        for key in keys:
+            assert int(d.get(key, 0)) > 0, (n, key, d)
+    fp = inj.diag.of("cpt_find_plume")
     if flood:
         assert int(fp.get("rejected sensors/fluorometer: non-finite concentration", 0)) > 0, fp
     assert not any("backwards" in key for key in fp), fp  # the real stream was never rejected
-    sim = next(v for k_, v in inj.diags.items() if k_.endswith("cpt_sim"))
-    assert int(sim.get("rejected cpt/guidance: stamped ahead of the simulator's clock", 0)) > 0, sim
