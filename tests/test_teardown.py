@@ -8,16 +8,18 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 import rclpy
 
 from cpt_ros import discovery, node_options
+from cpt_ros.waits import DEADLINE_S, wait_until
 
 #: a node process with a few endpoints that ends through run_node, as every cpt node does
+#: (``NAME [READY_FILE]``: with a file, it is created once each endpoint has matched a peer's too)
 NODE = textwrap.dedent("""
     import sys
+    from pathlib import Path
     from rclpy.node import Node
     from std_msgs.msg import String
     from cpt_ros.node import run_node
@@ -27,6 +29,15 @@ NODE = textwrap.dedent("""
             super().__init__(sys.argv[1])
             self.pubs = [self.create_publisher(String, f"t{i}", 10) for i in range(3)]
             self.subs = [self.create_subscription(String, f"t{i}", lambda m: None, 10) for i in range(3)]
+            if len(sys.argv) > 2:
+                self.ready = Path(sys.argv[2])
+                self.timer = self.create_timer(0.05, self.check)
+
+        def check(self):  # matched: its own endpoint and the peer's on every topic, both ways
+            if all(p.get_subscription_count() >= 2 for p in self.pubs) and \
+                    all(s.get_publisher_count() >= 2 for s in self.subs):
+                self.ready.touch()
+                self.timer.cancel()
 
     sys.exit(run_node(Few))
 """)
@@ -70,8 +81,9 @@ def _shim(folder) -> str:
     return str(shim)
 
 
-def _start(name: str, domain: int, **env) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", NODE, name], env=discovery.env(domain, {**os.environ, **env}),
+def _start(name: str, domain: int, ready=None, **env) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", NODE, name, *([str(ready)] if ready else [])],
+                            env=discovery.env(domain, {**os.environ, **env}),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -81,19 +93,20 @@ def test_a_node_stopped_while_a_peer_leaves_exits_at_once(tmp_path, ros_domain):
     participant would be destroyed. With the participant destroyed, Fast DDS 2.14 never returns
     (checked: 5 of 5 runs stuck until the watchdog); cpt's node processes end without destroying it."""
     shim = _shim(tmp_path)
-    peer = _start("peer", ros_domain)
-    node = _start("held", ros_domain, LD_PRELOAD=shim, SHIM_DIR=str(tmp_path))
+    ready = {n: tmp_path / f"{n}.matched" for n in ("peer", "held")}
+    peer = _start("peer", ros_domain, ready["peer"])
+    node = _start("held", ros_domain, ready["held"], LD_PRELOAD=shim, SHIM_DIR=str(tmp_path))
     try:
-        time.sleep(4.0)  # discovered each other
-        assert node.poll() is None and peer.poll() is None
+        wait_until(lambda: all(f.exists() for f in ready.values()), "the two nodes matched each other",
+                   procs=[node, peer])
         node.send_signal(signal.SIGINT)
-        t0 = time.monotonic()
-        while node.poll() is None and not list(tmp_path.glob("participant_destroyed_*")) \
-                and time.monotonic() - t0 < 5.0:
-            time.sleep(0.02)
+        wait_until(lambda: node.poll() is not None or list(tmp_path.glob("participant_destroyed_*")),
+                   "the node's exit or its participant's destruction")
         peer.send_signal(signal.SIGINT)  # its endpoints leave: a discovery callback in `node`
-        node.wait(timeout=30)
-        took = time.monotonic() - t0
+        try:
+            node.wait(timeout=DEADLINE_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"the node did not stop within {DEADLINE_S:g} s of its SIGINT")
     finally:
         for p in (node, peer):
             if p.poll() is None:
@@ -101,8 +114,7 @@ def test_a_node_stopped_while_a_peer_leaves_exits_at_once(tmp_path, ros_domain):
             p.wait()
     err = node.stderr.read()
     assert node.returncode == 0, err
-    assert "Timeout" not in err
-    assert took < 8.0, f"{took:.1f} s to stop"
+    assert "Timeout" not in err  # no stack from the teardown watchdog: it was never stuck
     assert not list(tmp_path.glob("participant_destroyed_*")), "the participant was destroyed"
 
 
@@ -139,17 +151,15 @@ def test_a_stopped_node_leaves_the_graph_at_once_and_its_participant_is_hidden(r
         def names():
             return {n for n, _ in watcher.get_node_names_and_namespaces()}
 
-        t0 = time.monotonic()
-        while "leaving" not in names() and time.monotonic() - t0 < 20:
-            time.sleep(0.1)
-        assert "leaving" in names()
-        assert f"_cpt_participant_{node.pid}" in names()
+        keeper = f"_cpt_participant_{node.pid}"
+        wait_until(lambda: {"leaving", keeper} <= names(), "the node and its participant keeper in the graph",
+                   procs=[node])
         node.send_signal(signal.SIGINT)
-        assert node.wait(timeout=20) == 0, node.stderr.read()
-        t1 = time.monotonic()
-        while "leaving" in names() and time.monotonic() - t1 < 5:
-            time.sleep(0.05)
-        assert "leaving" not in names(), "the stopped node is still in the graph"
+        assert node.wait(timeout=DEADLINE_S) == 0, node.stderr.read()
+        wait_until(lambda: "leaving" not in names(), "the stopped node gone from the graph")
+        # at once, not at the end of its participant's lease: the keeper, which only the lease removes, is
+        # still there when the node has gone
+        assert keeper in names(), "the node left the graph with its participant's lease, not at once"
     finally:
         if node.poll() is None:
             node.kill()
@@ -168,21 +178,30 @@ def test_a_teardown_stuck_past_its_limit_ends_the_process_with_its_stacks():
         with node.teardown_watchdog():
             ctypes.PyDLL(None).sleep(30)  # PyDLL: the call keeps the GIL
     """)
-    t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
-    assert time.monotonic() - t0 < 10
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    # ended by the watchdog's signal (not the sleep's end, exit 0), after its stack dump
     assert proc.returncode == -node_options.TEARDOWN_SIGNAL
     assert "Timeout" in proc.stderr and "most recent call first" in proc.stderr
 
 
 def test_a_teardown_within_its_limit_leaves_no_watchdog_behind():
+    """Every part of the watchdog is disarmed on the way out: no interval timer pending (the kernel's),
+    the signal's disposition as it was, the stack dump cancelled — read from their state, not by
+    sleeping past the limit to see that nothing fires."""
     code = textwrap.dedent("""
-        import time
+        import faulthandler, signal
         from cpt_ros import node, node_options
+        calls = []
+        for name in ("dump_traceback_later", "cancel_dump_traceback_later"):
+            real = getattr(faulthandler, name)
+            setattr(faulthandler, name, lambda *a, real=real, name=name, **kw: (calls.append(name), real(*a, **kw)))
+        before = signal.getsignal(node_options.TEARDOWN_SIGNAL)
         node_options.TEARDOWN_LIMIT_S = 0.5
         with node.teardown_watchdog():
-            pass
-        time.sleep(1.5)
+            assert signal.getitimer(signal.ITIMER_REAL)[0] > 0  # armed inside
+        assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0), signal.getitimer(signal.ITIMER_REAL)
+        assert signal.getsignal(node_options.TEARDOWN_SIGNAL) == before
+        assert calls == ["dump_traceback_later", "cancel_dump_traceback_later"], calls
         print("alive")
     """)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
