@@ -19,6 +19,7 @@ import os
 import shutil
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -60,13 +61,20 @@ def udp():
         out.add(".".join(str(int(h[i:i + 2], 16)) for i in (6, 4, 2, 0)))
     return sorted(out)
 
-cases, tmp, domain = json.loads(sys.argv[1]), sys.argv[2], sys.argv[3]
+cases, tmp, domain, until = json.loads(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
 before = tx()
 procs = [subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for c in cases]
 seen_groups, seen_udp = set(), set()
 end = time.monotonic() + 90
-# every case but the last one ends by itself; the last (a node) runs until all the others are done
-while time.monotonic() < end and any(p.poll() is None for p in procs[:-1]):
+
+def done():
+    """until "ended": every case but the last one has ended by itself (the last, a node, runs until then);
+    until "leak": packets have gone out of the veth and a group was joined on it (the control case)"""
+    if until == "leak":
+        return tx() > before and any(dev == "v0" for dev, _ in seen_groups)
+    return all(p.poll() is not None for p in procs[:-1])
+
+while time.monotonic() < end and not done():  # sampled every 0.25 s while the cases run
     seen_groups.update(groups())
     seen_udp.update(udp())
     time.sleep(0.25)
@@ -85,10 +93,48 @@ print(json.dumps({"tx": tx() - before, "groups": seen_groups, "udp": seen_udp, "
                   "errs": errs}))
 '''
 
-CONTEXT = ("import time, rclpy; from rclpy.context import Context; from cpt_ros import discovery; c = Context(); "
-           "discovery.init(context=c, domain_id={d}); n = rclpy.create_node('t', context=c); "
-           "from std_msgs.msg import String; p = n.create_publisher(String, 'x', 10); time.sleep(4)")
-OBSERVER = ("import time; from cpt_bringup.graph import Observer; o = Observer({d}); o.spin(4.0); o.close()")
+#: the node every other case's context discovers (the last case, running until the others have ended)
+PEER = "netns_fp"
+#: the tests' ros_context fixture: it ends once it has discovered the peer (its discovery traffic has
+#: gone out by then), exit 1 if it never did
+CONTEXT = textwrap.dedent("""
+    import sys, time, rclpy
+    from rclpy.context import Context
+    from std_msgs.msg import String
+    from cpt_ros import discovery
+    c = Context()
+    discovery.init(context=c, domain_id={d})
+    n = rclpy.create_node("t", context=c)
+    p = n.create_publisher(String, "x", 10)
+    end = time.monotonic() + 60
+    while "{peer}" not in n.get_node_names():
+        if time.monotonic() > end:
+            sys.exit("never discovered {peer}")
+        time.sleep(0.05)
+""")
+#: the launcher's own node, likewise until it has discovered the peer
+OBSERVER = textwrap.dedent("""
+    import sys, time
+    from cpt_bringup.graph import Observer
+    o = Observer({d})
+    end = time.monotonic() + 60
+    while "{peer}" not in o.node.get_node_names():
+        if time.monotonic() > end:
+            sys.exit("never discovered {peer}")
+        o.spin(0.05)
+    o.close()
+""")
+#: the launcher's own node until SIGINT (the control case: no peer; the driver stops it once the leak shows)
+OBSERVER_UNTIL_STOPPED = textwrap.dedent("""
+    from cpt_bringup.graph import Observer
+    o = Observer({d})
+    try:
+        while True:
+            o.spin(0.1)
+    except KeyboardInterrupt:
+        pass
+    o.close()
+""")
 
 
 def _netns_reason() -> str | None:
@@ -100,12 +146,12 @@ def _netns_reason() -> str | None:
     return None
 
 
-def _run_in_netns(cases: list[list[str]], env: dict, tmp_path: Path, domain: int) -> dict:
+def _run_in_netns(cases: list[list[str]], env: dict, tmp_path: Path, domain: int, until: str = "ended") -> dict:
     reason = _netns_reason()
     if reason:
         pytest.skip(reason)
-    cmd = ["unshare", "-rn", "sh", "-c", f'{NETNS_SETUP} && exec "$0" -c "$1" "$2" "$3" "$4"', sys.executable,
-           DRIVER, json.dumps(cases), str(tmp_path), str(domain)]
+    cmd = ["unshare", "-rn", "sh", "-c", f'{NETNS_SETUP} && exec "$0" -c "$1" "$2" "$3" "$4" "$5"', sys.executable,
+           DRIVER, json.dumps(cases), str(tmp_path), str(domain), until]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=180, env=env, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -127,15 +173,17 @@ def test_every_rclpy_context_cpt_creates_stays_on_loopback_by_default(tmp_path, 
 
     d = ros_domain
     cases = [
-        [sys.executable, "-c", OBSERVER.format(d=d)],  # the launcher's own node
+        [sys.executable, "-c", OBSERVER.format(d=d, peer=PEER)],  # the launcher's own node
         _cpt("record", str(tmp_path / "r.mcap"), "--duration", "5", "--domain", str(d)),
         _cpt("replay", str(ROOT / "bags" / "paper_seed1.mcap"), "--rate", "60", "--domain", str(d)),
         _cpt("doctor", "--json"),  # an in-process context and a cpt_relay_node child (run through procs.ros_env)
-        [sys.executable, "-c", CONTEXT.format(d=d)],  # the tests' ros_context fixture
-        [procs.executable("cpt_find_plume_node"), "--ros-args", "-r", "__node:=netns_fp"],  # run_node (last)
+        [sys.executable, "-c", CONTEXT.format(d=d, peer=PEER)],  # the tests' ros_context fixture
+        [procs.executable("cpt_find_plume_node"), "--ros-args", "-r", f"__node:={PEER}"],  # run_node (last)
     ]
     got = _run_in_netns(cases, _user_env(ROS_DOMAIN_ID=str(d)), tmp_path, d)
     assert got["codes"][3] == 0, got["errs"][3]  # doctor: the exchange worked on loopback
+    for i in (0, 4):  # each context discovered the node: its discovery ran, on loopback
+        assert got["codes"][i] == 0, got["errs"][i]
     assert (tmp_path / "r.mcap").exists(), got["errs"][1]
     assert got["tx"] == 0, f"{got['tx']} packets left through the external interface: {got}"
     assert [g for g in got["groups"] if g[0] != "lo"] == [], got["groups"]
@@ -152,14 +200,15 @@ def test_the_loopback_profile_binds_every_socket_to_loopback(tmp_path, ros_domai
 
     d = ros_domain
     cases = [
-        [sys.executable, "-c", OBSERVER.format(d=d)],
+        [sys.executable, "-c", OBSERVER.format(d=d, peer=PEER)],
         _cpt("record", str(tmp_path / "r.mcap"), "--duration", "5", "--domain", str(d)),
         _cpt("replay", str(ROOT / "bags" / "paper_seed1.mcap"), "--rate", "60", "--domain", str(d)),
-        [procs.executable("cpt_find_plume_node"), "--ros-args", "-r", "__node:=netns_fp"],
+        [procs.executable("cpt_find_plume_node"), "--ros-args", "-r", f"__node:={PEER}"],
     ]
     env = _user_env(ROS_DOMAIN_ID=str(d), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
                     FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / "config" / "fastdds_loopback.xml"))
     got = _run_in_netns(cases, env, tmp_path, d)
+    assert got["codes"][0] == 0, got["errs"][0]  # the launcher's node discovered the node on loopback
     assert got["tx"] == 0, got
     assert [g for g in got["groups"] if g[0] != "lo"] == [], got["groups"]
     outside = [a for a in got["udp"] if a != "127.0.0.1" and not 224 <= int(a.split(".")[0]) <= 239]
@@ -171,8 +220,11 @@ def test_the_loopback_profile_binds_every_socket_to_loopback(tmp_path, ros_domai
 def test_a_user_who_sets_the_range_gets_it_and_the_leak_shows(tmp_path, ros_domain):
     """Control: with the range opened by the user, the same launcher node sends discovery out of the veth."""
     d = ros_domain
-    got = _run_in_netns([[sys.executable, "-c", OBSERVER.format(d=d)], ["sleep", "60"]],
-                        _user_env(ROS_DOMAIN_ID=str(d), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET"), tmp_path, d)
+    # it runs until the leak shows (the driver's "leak"), then is stopped; the sleep stands in for the
+    # node every case list ends with
+    got = _run_in_netns([[sys.executable, "-c", OBSERVER_UNTIL_STOPPED.format(d=d)], ["sleep", "60"]],
+                        _user_env(ROS_DOMAIN_ID=str(d), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET"), tmp_path, d,
+                        until="leak")
     assert got["tx"] > 0, got
     assert any(g[0] == "v0" for g in got["groups"]), got["groups"]
 
