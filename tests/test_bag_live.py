@@ -10,9 +10,10 @@ import time
 import pytest
 
 from cpt_bringup import procs
-from cpt_bringup.bag import BagReader, BagWriter
+from cpt_bringup.bag import BagError, BagReader, BagWriter
 from cpt_bringup.bag import qos as bag_qos
 from cpt_bringup.bag.offline import scenario_of
+from cpt_ros.waits import DEADLINE_S, wait_until
 
 PUBLISHER = """
 import rclpy
@@ -40,23 +41,30 @@ except BaseException:
 """
 
 
-def _record(spawn, tmp_path, wait_s: float, *extra: str):
+#: the recorder's --chunk-interval (its default): s of log time after which it closes a chunk
+CHUNK_INTERVAL_S = 1.0
+
+
+def _record(spawn, tmp_path, *extra: str, messages: int = 40, chunks: int = 1):
+    """A recorder on the publisher's topics, once the bag on disk holds more than ``messages`` of
+    /cpt_test/seq in at least ``chunks`` complete chunks (what it has flushed: a stop loses none of it)."""
     bag = tmp_path / "live.mcap"
     spawn([sys.executable, "-c", PUBLISHER])
     log = open(tmp_path / "record.log", "w+")  # noqa: SIM115 - read back below
     rec = spawn([procs.executable("cpt"), "record", str(bag), "/cpt_test/seq", "/cpt_test/latched", "--wall-time",
-                 "--discovery-period", "0.2", *extra], stdout=log, stderr=log)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 20:
+                 "--discovery-period", "0.2", "--chunk-interval", str(CHUNK_INTERVAL_S), *extra],
+                stdout=log, stderr=log)
+
+    def said(*lines: str) -> bool:
         log.seek(0)
         text = log.read()
-        if "recording /cpt_test/seq" in text and "recording /cpt_test/latched" in text:
-            break
-        assert rec.poll() is None, text
-        time.sleep(0.1)
-    else:
-        raise AssertionError("recorder never subscribed: " + text)
-    time.sleep(wait_s)
+        return all(line in text for line in lines)
+
+    wait_until(lambda: said("recording /cpt_test/seq", "recording /cpt_test/latched"), "the recorder subscribed",
+               procs=[rec], detail=lambda: (log.seek(0), log.read())[1])
+    wait_until(lambda: len(_flushed(bag)) > messages and len(_chunk_log_times(bag)) >= chunks,
+               f"more than {messages} messages in {chunks} chunk(s) flushed to {bag.name}", lambda: time.sleep(0.2),
+               procs=[rec])
     return bag, rec, log
 
 
@@ -64,11 +72,38 @@ def _counters(reader: BagReader) -> list[int]:
     return [int(m.point.x) for _, m in reader.deserialized(["/cpt_test/seq"])]
 
 
+def _flushed(bag) -> list[int]:
+    """The counters the bag on disk holds so far (its complete chunks: a recorder writes one at a time)."""
+    try:
+        return _counters(BagReader(bag))
+    except BagError:  # not even the header yet
+        return []
+
+
+def _chunk_log_times(bag) -> list[list[int]]:
+    """The log times of each complete chunk's messages, in file order (mcap's stream reader; the file's
+    cut end, if any, ends the walk)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import breakup_chunk
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader
+
+    out = []
+    try:
+        with open(bag, "rb") as f:
+            for rec in StreamReader(f, emit_chunks=True).records:
+                if isinstance(rec, Chunk):
+                    out.append([m.log_time for m in breakup_chunk(rec) if isinstance(m, Message)])
+    except (OSError, McapError):
+        pass
+    return out
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_record_closes_the_bag_with_statistics_on_sigint_or_sigterm(spawn, tmp_path, sig):
-    bag, rec, log = _record(spawn, tmp_path, 1.5, "--scenario", "paper", "--set", "declare.eps_t=4.0")
+    bag, rec, log = _record(spawn, tmp_path, "--scenario", "paper", "--set", "declare.eps_t=4.0")
     rec.send_signal(sig)
-    assert rec.wait(timeout=10) == 0
+    assert rec.wait(timeout=DEADLINE_S) == 0
     r = BagReader(bag)
     assert r.recovery is None and r.has_summary
     assert r.statistics.message_count == r.message_count == sum(1 for _ in r.messages()) > 40
@@ -81,17 +116,26 @@ def test_record_closes_the_bag_with_statistics_on_sigint_or_sigterm(spawn, tmp_p
     assert scenario_of(r)["declare"]["eps_t"] == 4.0  # the scenario travels with the bag
 
 
-def test_kill_9_of_the_recorder_loses_at_most_the_last_second(spawn, tmp_path):
-    bag, rec, log = _record(spawn, tmp_path, 2.5)
-    t_kill = time.time_ns()
+def test_kill_9_of_the_recorder_loses_only_its_open_chunk_under_a_second_of_log_time(spawn, tmp_path):
+    """A kill -9 loses the open chunk and nothing else: every message flushed before is read back, in
+    order. The loss is bounded in the bag's own log time, not the wall's: each chunk the recorder
+    closed holds, but for the message that closed it, less than --chunk-interval of log time after its
+    first (it is closed by the first message logged that late, or earlier by the wall-time flush), so
+    the open chunk it never closed held less than that too."""
+    bag, rec, log = _record(spawn, tmp_path, chunks=2)
+    before = _flushed(bag)
     rec.kill()
-    rec.wait(timeout=5)
+    rec.wait(timeout=DEADLINE_S)
     r = BagReader(bag)
     assert r.recovery is not None and not r.has_summary
     seq = _counters(r)
     assert len(seq) > 40 and seq == list(range(seq[0], seq[0] + len(seq)))
-    lost_s = (t_kill - r.end_time) / 1e9
-    assert lost_s <= 1.0 + 0.3, (lost_s, r.recovery.describe())  # chunk_interval + scheduling slack
+    assert seq[:len(before)] == before, r.recovery.describe()  # nothing it had flushed is lost
+    chunks = _chunk_log_times(bag)
+    assert len(chunks) >= 2 and sum(map(len, chunks)) == r.message_count, r.recovery.describe()
+    for times in chunks:
+        assert times == sorted(times)
+        assert times[-2 if len(times) > 1 else -1] - times[0] < CHUNK_INTERVAL_S * 1e9, (times, r.recovery.describe())
 
 
 def _replay_bag(path, n: int = 50, t0_s: float = 100.0):
@@ -137,13 +181,17 @@ def test_replay_publishes_in_order_with_recorded_qos_and_clock_from_log_time(ros
     # --delay: a fresh-clone suite's first graph tests once saw 3 s miss the first three messages)
     player = spawn([procs.executable("cpt"), "replay", str(tmp_path / "r.mcap"), "--rate", "1", "--wait-readers", "2",
                     "--wait-timeout", "120"])
-    t0 = time.monotonic()
-    while (player.poll() is None or len(seq) < 50) and time.monotonic() - t0 < 40:
+
+    def step():
         ex.spin_once(timeout_sec=0.02)
         if not offered:
             for info in node.get_publishers_info_by_topic("/cpt/declared_source"):
                 offered["durability"] = info.qos_profile.durability.name
                 offered["reliability"] = info.qos_profile.reliability.name
+
+    # the replay's end, and every message it sent received (a failed replay: its exit code says why)
+    wait_until(lambda: player.poll() is not None and (len(seq) >= 50 or player.returncode != 0),
+               "the replay's end and its 50 messages", step, deadline_s=120 + DEADLINE_S, detail=lambda: len(seq))
     node.destroy_node()
     assert player.returncode == 0, player.stderr.read()
     assert seq == [float(k) for k in range(50)], (player.stdout.read(), player.stderr.read())
