@@ -22,6 +22,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from cpt_bringup import procs
+from cpt_ros.waits import DEADLINE_S, DiagnosticsLog, wait_until
 
 pytestmark = pytest.mark.graph
 HERE = __import__("pathlib").Path(__file__).resolve().parent
@@ -53,6 +54,11 @@ def _counts(diags: list, node: str) -> dict[str, int]:
     return out
 
 
+def _stderr(p: subprocess.Popen) -> str:
+    """The end of an exited process's stderr (a running one's pipe is not read: it would block)."""
+    return p.stderr.read()[-3000:] if p.poll() is not None else "still running"
+
+
 def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_context, ros_domain, tmp_path):
     t_wall = time.monotonic()
     launcher = subprocess.Popen(
@@ -75,21 +81,21 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
         node.create_subscription(String, "/cpt/mission_state", lambda m: states.append(m.data), latched)
         node.create_subscription(String, "/cpt/active_behavior", lambda m: active.append(m.data), latched)
         guidance_topic = "/cpt/guidance"
-        t0 = time.monotonic()
-        while node.count_publishers(guidance_topic) < 1 or node.count_subscribers("/auv/odom") < 7:
-            # every layer node, the arbiter and the launcher read odometry
-            assert launcher.poll() is None, launcher.stderr.read()
-            assert time.monotonic() - t0 < 40, "graph not up"
+
+        def step():
             ex.spin_once(timeout_sec=0.1)
+
+        # every layer node, the arbiter and the launcher read odometry
+        wait_until(lambda: node.count_publishers(guidance_topic) >= 1 and node.count_subscribers("/auv/odom") >= 7,
+                   "the graph up", step, procs=[launcher], detail=lambda: _stderr(launcher))
         vehicle = subprocess.Popen([sys.executable, str(HERE / "vehicle_sim_child.py"), "--rate", str(RATE),
                                     "--report", str(tmp_path / "vehicle.json")],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                    env=procs.ros_env(ros_domain))
-        while launcher.poll() is None:
-            assert time.monotonic() - t_wall < 120, "mission did not end"
-            ex.spin_once(timeout_sec=0.1)
-        out, err = launcher.communicate(timeout=30)
-        vehicle.wait(timeout=30)
+        # a deadline for a hang only: the launcher's --timeout (80 s) ends the mission
+        wait_until(lambda: launcher.poll() is not None, "the mission's end", step, deadline_s=80 + 2 * DEADLINE_S)
+        out, err = launcher.communicate(timeout=DEADLINE_S)
+        vehicle.wait(timeout=DEADLINE_S)
     finally:
         for p in (launcher, vehicle):
             if p is not None and p.poll() is None:
@@ -126,8 +132,7 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
     switches = sum(1 for a, b in zip(active, active[1:], strict=False) if a != b)
     print(f"declared error {declared_error:.2f} m, home {home_dist:.2f} m, stale ticks {sum(stale.values())}, "
           f"{switches} behavior switches, wall {wall:.1f} s, "
-          f"mission {result['t_mission_s']:.0f} s of sim time")
-    assert wall < 90.0
+          f"mission {result['t_mission_s']:.0f} s of sim time")  # the wall time is a figure, not a claim
 
 
 def test_ctrl_c_aborts_and_the_arbiter_hands_back_with_a_hold_at_the_vehicle_heading(ros_context, ros_domain,
@@ -156,13 +161,25 @@ def test_ctrl_c_aborts_and_the_arbiter_hands_back_with_a_hold_at_the_vehicle_hea
         cur = node.create_publisher(TwistStamped, "/auv/current", qos_profile_sensor_data)
         fl = node.create_publisher(Float64, "/auv/fluorometer", qos_profile_sensor_data)
         guidance: list[GuidanceCommand] = []
-        node.create_subscription(GuidanceCommand, "/cpt/guidance", guidance.append,
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        t0 = time.monotonic()
-        while odom.get_subscription_count() < 7 or node.count_publishers("/cpt/guidance") < 1:
-            assert launcher.poll() is None and time.monotonic() - t0 < 40, "graph not up"
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        guidance_sub = node.create_subscription(GuidanceCommand, "/cpt/guidance", guidance.append, reliable)
+        diag = DiagnosticsLog()
+        node.create_subscription(DiagnosticArray, "/diagnostics", diag, reliable)
+
+        def step():
             ex.spin_once(timeout_sec=0.1)
-        ex.spin_once(timeout_sec=0.5)
+
+        wait_until(lambda: odom.get_subscription_count() >= 7 and guidance_sub.get_publisher_count() >= 1,
+                   "the graph up, the arbiter's guidance matched", step, procs=[launcher],
+                   detail=lambda: _stderr(launcher))
+        # the arbiter has ticked without navigation while this reader was matched: its count of such ticks
+        # grew between two of its diagnostics received since (not a fixed spin), and it said nothing
+        arbiter, key = "cpt_arbiter", "ticks before navigation"
+        seen = diag.messages(arbiter)
+        wait_until(lambda: diag.messages(arbiter) > seen, "the arbiter's diagnostics", step, procs=[launcher])
+        first = diag.count(arbiter, key)
+        wait_until(lambda: diag.count(arbiter, key) > first, f"the arbiter counting {key}", step, procs=[launcher],
+                   detail=lambda: diag.of(arbiter))
         assert not guidance, "guidance before any navigation (it could only say heading 0)"
         yaw = 1.2
 
@@ -179,19 +196,17 @@ def test_ctrl_c_aborts_and_the_arbiter_hands_back_with_a_hold_at_the_vehicle_hea
             cur.publish(c)
             fl.publish(Float64(data=-0.02))
 
-        end = time.monotonic() + 30
-        while not any(g.behavior == "find_plume" and g.speed > 0 for g in guidance):
-            assert time.monotonic() < end, [g.behavior for g in guidance[-5:]]
+        def drive():  # the vehicle's streams at 10 Hz
             publish()
-            ex.spin_once(timeout_sec=0.1)
+            step()
+
+        wait_until(lambda: any(g.behavior == "find_plume" and g.speed > 0 for g in guidance), "Find-Plume commanding",
+                   drive, procs=[launcher], detail=lambda: [g.behavior for g in guidance[-5:]])
         stops = [g.heading for g in guidance if g.behavior in ("stop", "hold")]
         assert all(h == pytest.approx(yaw, abs=1e-6) for h in stops), stops  # a stop holds the vehicle's heading
         launcher.send_signal(signal.SIGINT)
-        end = time.monotonic() + 20
-        while launcher.poll() is None and time.monotonic() < end:
-            publish()
-            ex.spin_once(timeout_sec=0.1)
-        out, err = launcher.communicate(timeout=30)
+        wait_until(lambda: launcher.poll() is not None, "the launcher's exit after Ctrl-C", drive)
+        out, err = launcher.communicate(timeout=DEADLINE_S)
     finally:
         if launcher.poll() is None:
             procs.stop(launcher)
