@@ -32,5 +32,5 @@ def test_free_running_mission_runs_on_sim_time_and_finds_the_source(ros_domain, 
     out = json.loads(p.stdout)
     assert ref["outcome"] == "success" and out["outcome"] == "success", out
     assert out["t_mission_s"] is not None
-    # the mission took sim time t_mission_s in ~t_mission_s / 10 of wall time: the clock ran fast
-    assert out["wall_s"] < out["t_mission_s"] / 3, (out["wall_s"], out["t_mission_s"])
+    # not asserted: how fast the clock ran (sim s per wall s), a timing figure that a loaded machine
+    # changes (the simulator slips behind --realtime rather than burst); timing is `cpt bench`'s
