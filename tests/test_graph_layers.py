@@ -9,7 +9,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -182,6 +181,7 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
 
     from cpt_interfaces.msg import Concentration, GuidanceCommand
     from cpt_ros.qos import COMMANDS
+    from cpt_ros.waits import DiagnosticsLog, wait_until
     from cpt_ros.wire import ns_to_stamp
 
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -201,21 +201,18 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
             "guid": node.create_publisher(GuidanceCommand, "/cpt/guidance", COMMANDS),
             "lower": node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", COMMANDS)}
     cmds: dict[int, GuidanceCommand] = {}
-    diags = []
-    node.create_subscription(GuidanceCommand, "/cpt/cmd/avoid_obstacle",
-                             lambda m: cmds.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m), qos)
-    node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
+    diags, avoid = DiagnosticsLog(), "cpt_avoid_obstacle"
+    subs = [node.create_subscription(GuidanceCommand, "/cpt/cmd/avoid_obstacle",
+                                     lambda m: cmds.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
+                                     qos),
+            node.create_subscription(DiagnosticArray, "/diagnostics", diags, qos)]
 
-    def spin(seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.01)
+    def step():
+        ex.spin_once(timeout_sec=0.01)
 
-    t0 = time.monotonic()
-    while any(pub.get_subscription_count() == 0 for pub in pubs.values()):
-        assert time.monotonic() - t0 < 30 and p.poll() is None
-        spin(0.05)
-    spin(0.3)
+    wait_until(lambda: all(pub.get_subscription_count() > 0 for pub in pubs.values())
+               and all(sub.get_publisher_count() > 0 for sub in subs), "the node's endpoints matched", step,
+               procs=[p])
 
     def stamp(k):
         from builtin_interfaces.msg import Time
@@ -248,12 +245,22 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
         g.header.stamp = stamp(k)
         pubs["lower"].publish(g)
 
-    def answer(k, within=10.0):
-        ns = 100 * 10**9 + k * 10**8
-        end = time.monotonic() + within
-        while ns not in cmds and time.monotonic() < end:
-            spin(0.02)
-        return cmds.get(ns)
+    def answered(k):
+        return cmds.get(100 * 10**9 + k * 10**8)
+
+    def answer(k):
+        return wait_until(lambda: answered(k), f"the command of tick {k}", step, procs=[p])
+
+    late = [0]  # messages sent for ticks already stepped: each is counted "late or repeated inputs"
+
+    def handled(k, marker=None):
+        """Wait until the node holds tick k's sensors (its ``ticks`` count) and, with a ``marker`` (a
+        message for a tick already stepped, sent on the topic last written), everything sent before the
+        marker on that topic: one writer's messages arrive in order. Then a missing step is a fact."""
+        if marker is not None:
+            marker()
+            late[0] += 1
+        diags.wait(avoid, {"ticks": k, "late or repeated inputs": late[0]}, step, procs=[p])
 
     rock = [math.inf] * 61
     rock[28:33] = [5.0] * 5  # a rock 5 m dead ahead
@@ -269,32 +276,28 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
             guidance(1)  # first the previous guidance: only the scan is missing
         sensors(k, x)
         if k == 2:
-            spin(0.5)
-            assert answer(2, within=0.0) is None, "stepped tick 2 before its sonar scan"
+            handled(2)
+            assert answered(2) is None, "stepped tick 2 before its sonar scan"
         pubs["scan"].publish(bad.get(k) or _laser(stamp(k), ranges=rock if k >= 6 else None))
         if k >= 3:  # now scan and sensors are in: only the previous guidance is missing
-            spin(0.5)
-            assert answer(k, within=0.0) is None, f"stepped tick {k} before the guidance of tick {k - 1}"
+            handled(k, lambda k=k: pubs["scan"].publish(_laser(stamp(k - 1))))
+            assert answered(k) is None, f"stepped tick {k} before the guidance of tick {k - 1}"
             if wish and k == 4:  # the guidance alone is not enough: the lower layers' wish of k-1 too
                 guidance(k - 1, lower=False)
-                spin(0.5)
-                assert answer(k, within=0.0) is None, f"stepped tick {k} before the lower layers' tick {k - 1}"
+                handled(k, lambda k=k: guidance(k - 2, lower=False))
+                assert answered(k) is None, f"stepped tick {k} before the lower layers' tick {k - 1}"
                 lower(k - 1)
             else:
                 guidance(k - 1)
-        assert answer(k) is not None, f"no command for tick {k}"
+        answer(k)
         x += 0.2
     ticks = sorted(cmds)
     assert len(ticks) == 7
     assert not any(cmds[ns].active for ns in ticks[:4]), "active in open water"
     assert cmds[ticks[-1]].active, "a rock 5 m ahead did not make Avoid-Obstacle take over"
-    spin(1.5)  # one diagnostics period
+    # the diagnostics of the last tick: they count every scan asserted below
+    counts = diags.wait(avoid, {"ticks with sonar": 4, "ticks without sonar": 3}, step, procs=[p])
     assert p.poll() is None, "node died on bad input"
-    counts = {}
-    for arr in diags:
-        for st in arr.status:
-            if "cpt_avoid_obstacle" in st.name:
-                counts.update({kv.key: kv.value for kv in st.values})
     # one diagnostics key per reason (a fixed set), the detail of each rejection in the log
     rejected = {k: int(v) for k, v in counts.items() if k.startswith("rejected sonar/ranges")}
     assert rejected == {"rejected sonar/ranges: unusable scan geometry": 3}, counts
