@@ -20,6 +20,8 @@ from pathlib import Path
 import psutil
 import pytest
 
+from cpt_ros.waits import wait_until
+
 GRID = ["--grid", "declare.n_dec=4,6"]
 # a 10 Hz fluorometer and home near the source: ~0.13 s missions, all kinds of rows still differ by seed
 SETS = ["--set", "sensors.fluorometer.rate=10", "--set", "home=[35,-5]"]
@@ -142,12 +144,16 @@ def cluster(tmp_path_factory):
         sched = _start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                         "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(d / "s.json")], d / "s.log")
         procs.append(sched)
-        deadline = time.monotonic() + 60
-        while not (d / "s.json").exists():
-            assert time.monotonic() < deadline and sched.poll() is None, (d / "s.log").read_text()
-            time.sleep(0.2)
-        time.sleep(0.2)
-        address = json.loads((d / "s.json").read_text())["address"]
+
+        def scheduler_address() -> str | None:
+            """The address in the scheduler's file, once the file is complete (it may be caught half written)."""
+            try:
+                return json.loads((d / "s.json").read_text())["address"]
+            except (OSError, ValueError, KeyError):
+                return None
+
+        address = wait_until(scheduler_address, "the scheduler's file", lambda: time.sleep(0.2), procs=[sched],
+                             detail=lambda: (d / "s.log").read_text()[-2000:])
         assert address.startswith("tcp://127.0.0.1:")
 
         def worker(name: str, *extra: str) -> subprocess.Popen:
@@ -219,10 +225,8 @@ def test_a_worker_with_another_cpt_version_is_refused_with_one_line(cluster, tmp
     from distributed import Client
 
     with Client(cluster["address"], timeout="30s") as c:
-        deadline = time.monotonic() + 60
-        while "bad" not in {w["name"] for w in c.scheduler_info()["workers"].values()}:
-            assert time.monotonic() < deadline and bad.poll() is None
-            time.sleep(0.2)
+        wait_until(lambda: "bad" in {w["name"] for w in c.scheduler_info()["workers"].values()},
+                   "the other cpt's worker registered", lambda: time.sleep(0.2), procs=[bad])
     rc, _, err = finish(cpt("sweep", *COMMON, "--out", str(tmp_path / "s"), "--scheduler", cluster["address"]))
     assert rc == 2
     assert "runs cpt 0.0.0-other, this client cpt" in err and "refused" in err
