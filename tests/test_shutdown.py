@@ -16,6 +16,7 @@ import pytest
 
 from cpt_bringup import graph as G
 from cpt_bringup import procs
+from cpt_ros.waits import DEADLINE_S
 
 pytestmark = pytest.mark.graph
 TRACEBACK = "Traceback (most recent call last)"
@@ -54,14 +55,14 @@ def _stop_at_random_moments(g: G.Graph, keys: list[str], rng: random.Random, win
         if proc.poll() is None:
             proc.send_signal(sig)
             how[key] = f"{signal.Signals(sig).name} at {at:.2f} s"
-    end = time.monotonic() + 8.0
+    end = time.monotonic() + DEADLINE_S  # for a hang: a stop's time is no claim of this test
     for key in keys:
         try:
             g.procs[key].wait(timeout=max(0.1, end - time.monotonic()))
         except subprocess.TimeoutExpired:
             pass
     alive = [f"{k} ({how[k]})" for k in keys if g.procs[k].poll() is None and k in how]
-    assert not alive, f"still running 8 s after their one signal: {alive}"
+    assert not alive, f"still running {DEADLINE_S:g} s after their one signal: {alive}"
     return how
 
 
@@ -169,18 +170,18 @@ def test_a_stopped_launcher_leaves_no_node_behind(sig, ros_domain, tmp_path):
     pids = json.loads((run / "pids.json").read_text())
     p.send_signal(sig)
     try:
-        p.wait(timeout=30)
+        p.wait(timeout=DEADLINE_S)
     except subprocess.TimeoutExpired:
         p.kill()
-        pytest.fail(f"launcher still running 30 s after {signal.Signals(sig).name}")
-    end = time.monotonic() + 15
+        pytest.fail(f"launcher still running {DEADLINE_S:g} s after {signal.Signals(sig).name}")
+    end = time.monotonic() + DEADLINE_S
     while any(_alive(pid) for pid in pids.values()) and time.monotonic() < end:
         time.sleep(0.1)
     left = [k for k, pid in pids.items() if _alive(pid)]
     for pid in pids.values():
         if _alive(pid):
             os.kill(pid, signal.SIGKILL)
-    assert not left, f"nodes still running 15 s after the launcher's {signal.Signals(sig).name}: {left}"
+    assert not left, f"nodes still running {DEADLINE_S:g} s after the launcher's {signal.Signals(sig).name}: {left}"
     for log in (run / "logs").glob("*.log"):
         assert TRACEBACK not in log.read_text(errors="replace"), log
     if sig == signal.SIGTERM:
