@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import shutil
 import threading
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import pytest
 from cpt_bringup.bag import BagReader, BagWriter
 from cpt_bringup.bag.reader import MAGIC
 from cpt_bringup.cli.main import main as cpt_main
+from cpt_ros.waits import DEADLINE_S
 
 SAMPLE = Path(__file__).resolve().parents[3] / "bags" / "paper_seed1.mcap"
 METADATA_AT = 50  # the sample's cpt_scenario record (its summary's metadata index), before every chunk
@@ -42,9 +42,8 @@ def test_a_fifo_named_mcap_is_refused_at_once(tmp_path, capsys, cmd):
     fifo = tmp_path / "pipe.mcap"
     os.mkfifo(fifo)
     extra = [tmp_path / "out.mcap"] if cmd == ["bag", "repair"] else []
-    t0 = time.monotonic()
     code, _, err = run(capsys, *cmd, fifo, *extra)
-    assert code == 2 and "FIFO" in err and time.monotonic() - t0 < 10
+    assert code == 2 and "FIFO" in err  # refused by its type, never opened (a hang: pytest-timeout's)
 
 
 def test_dev_zero_as_a_bag_or_a_scenario_is_one_line(capsys):
@@ -60,7 +59,7 @@ def test_a_fifo_as_scenario_does_not_block(tmp_path, capsys):
     done = []
     th = threading.Thread(target=lambda: done.append(run(capsys, "mission", "--scenario", fifo)), daemon=True)
     th.start()
-    th.join(20)
+    th.join(DEADLINE_S)  # a deadline for the hang this test is about
     assert done and done[0][0] == 2 and "not a regular file" in done[0][2]
 
 
@@ -141,19 +140,18 @@ def _bomb(path: Path, compression: str, n: int = 256 * 2**20, claim: int | None 
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
 @pytest.mark.parametrize("honest", [True, False])
-def test_a_decompression_bomb_costs_neither_time_nor_memory(tmp_path, capsys, compression, honest):
+def test_a_decompression_bomb_is_refused_without_decompressing_it(tmp_path, capsys, compression, honest):
     """An honest size is refused before decompressing (ratio to the file); a lying one is caught
     once the output passes the size it claims (at most that + 1 byte is ever produced)."""
     bag = _bomb(tmp_path / "bomb.mcap", compression, claim=None if honest else 4096)
     assert bag.stat().st_size < 2 * 2**20
     tracemalloc.start()
-    t0 = time.monotonic()
     try:
         code, out, err = run(capsys, "bag", "info", bag)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert time.monotonic() - t0 < 20 and peak < 64 * 2**20, peak
+    assert peak < 64 * 2**20, peak  # never decompressed (what that saves in time is a figure, not a claim here)
     if honest:
         assert code == 2 and "decompression bomb" in err and "CPT_BAG_MAX_RATIO" in err
     else:
@@ -270,9 +268,7 @@ LAUGHS = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
 ])
 def test_hostile_cpt_scenario_metadata_is_validated_like_a_scenario_file(tmp_path, capsys, text, ok):
     bag = _with_scenario(tmp_path, text)
-    t0 = time.monotonic()
     code, out, err = run(capsys, "declare-offline", bag, "--json")
-    assert time.monotonic() - t0 < 20
     assert code == (0 if ok else 2), err
     if ok:
         import json

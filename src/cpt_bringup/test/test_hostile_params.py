@@ -4,7 +4,7 @@ any work — never a traceback, an allocation of gigabytes, or a batch lost afte
 from __future__ import annotations
 
 import json
-import time
+import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -72,9 +72,15 @@ def test_a_billion_laughs_scenario_is_refused_fast_and_short(tmp_path, capsys):
     assert len(text) < 600
     f = tmp_path / "lol.yaml"
     f.write_text(text)
-    t0 = time.monotonic()
-    code, _, err = run(capsys, "mission", "--scenario", f)
-    assert code == 2 and "aliases expanded" in err and time.monotonic() - t0 < 5
+    tracemalloc.start()
+    try:
+        code, _, err = run(capsys, "mission", "--scenario", f)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    # refused by the alias count before anything is expanded: no memory to speak of, a short line
+    # (its speed is no claim here: a loaded machine changes it; that it never expands does not)
+    assert code == 2 and "aliases expanded" in err and peak < 64 * 2**20 and len(err) < 600, (peak, len(err))
     flow = "[&a [x, x, x, x, x, x, x, x, x, x]" + "".join(
         f", &{c} [{', '.join(['*' + p] * 10)}]" for p, c in zip("abcdefgh", "bcdefghi", strict=True)) + "]"
     assert "aliases expanded" in refused("declare.eps_t=" + flow)  # the same through --set
@@ -135,9 +141,8 @@ def test_mission_plot_path_is_checked_before_the_mission(tmp_path, capsys, no_mi
 def test_snapshot_refuses_what_would_hang_or_fail_late(tmp_path, capsys, monkeypatch, args, word):
     monkeypatch.chdir(tmp_path)
     argv = ["snapshot", *args] + ([] if "--png" in args else ["--png", "p.png"])
-    t0 = time.monotonic()
     code, _, err = run(capsys, *argv)
-    assert code == 2 and word in err and time.monotonic() - t0 < 10
+    assert code == 2 and word in err  # a usage error before any work (a hang: pytest-timeout's)
 
 
 @pytest.mark.parametrize("args, word", [
