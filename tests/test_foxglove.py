@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from cpt_bringup import procs
+from cpt_ros.waits import DEADLINE_S, wait_until
 
 pytestmark = pytest.mark.graph
 CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
@@ -70,23 +71,24 @@ def test_foxglove_client_sees_channels_and_decodes_odom_and_markers(ros_domain, 
                                      "--run-dir", str(tmp_path / "run"), "--record", str(bag)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain))
     try:
-        _wait_for_port(port, time.monotonic() + 60, launch)
+        _wait_for_port(port, time.monotonic() + DEADLINE_S, launch)
         with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=5, max_size=None) as ws:
             assert ws.subprotocol == SUBPROTOCOL
             assert _listening_addresses(port) == {"0100007F"}, "the server must listen on 127.0.0.1 only"
-            info, channels = None, {}
-            t0 = time.monotonic()
-            while not ({"/nav/odom", "/cpt/markers", "/tf", "/tf_static"} <= channels.keys()):
-                assert time.monotonic() - t0 < 30, f"advertised so far: {sorted(channels)}"
-                frame = ws.recv(timeout=10)
-                if not isinstance(frame, str):  # binary: time or data, before the channels are complete
-                    continue
-                msg = json.loads(frame)
-                if msg["op"] == "serverInfo":
-                    info = msg
-                elif msg["op"] == "advertise":
-                    channels.update({c["topic"]: c for c in msg["channels"]})
-            assert info is not None and "time" in info["capabilities"]
+            infos, channels = [], {}
+
+            def announcement():  # one frame; binary ones (time, data) may come before the channels are complete
+                frame = ws.recv(timeout=DEADLINE_S)
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg["op"] == "serverInfo":
+                        infos.append(msg)
+                    elif msg["op"] == "advertise":
+                        channels.update({c["topic"]: c for c in msg["channels"]})
+
+            wait_until(lambda: {"/nav/odom", "/cpt/markers", "/tf", "/tf_static"} <= channels.keys(),
+                       "the channels advertised", announcement, detail=lambda: f"so far: {sorted(channels)}")
+            assert infos and "time" in infos[-1]["capabilities"]
             for topic, schema in (("/nav/odom", "nav_msgs/msg/Odometry"), ("/cpt/markers", "visualization_msgs/msg/MarkerArray"),
                                   ("/tf", "tf2_msgs/msg/TFMessage"), ("/tf_static", "tf2_msgs/msg/TFMessage")):
                 c = channels[topic]
@@ -97,18 +99,20 @@ def test_foxglove_client_sees_channels_and_decodes_odom_and_markers(ros_domain, 
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": 1, "channelId": channels["/nav/odom"]["id"]}, {"id": 2, "channelId": channels["/cpt/markers"]["id"]}]}))
             odoms, markers, times = [], [], []
-            t0 = time.monotonic()
-            while (len(odoms) < 20 or not markers) and time.monotonic() - t0 < 30:
-                frame = ws.recv(timeout=10)
+
+            def data():  # one frame: time or a subscribed message
+                frame = ws.recv(timeout=DEADLINE_S)
                 if isinstance(frame, str):
-                    continue
+                    return
                 if frame[0] == OP_TIME:
                     times.append(struct.unpack_from("<Q", frame, 1)[0])
                 elif frame[0] == OP_MESSAGE_DATA:
                     sub, log_time = struct.unpack_from("<IQ", frame, 1)
                     m = decode["/nav/odom" if sub == 1 else "/cpt/markers"](frame[13:])
                     (odoms if sub == 1 else markers).append((log_time, m))
-        assert len(odoms) >= 20 and markers, (len(odoms), len(markers))
+
+            wait_until(lambda: len(odoms) >= 20 and markers, "20 odometry messages and markers", data,
+                       detail=lambda: (len(odoms), len(markers)))
         stamps = [o.header.stamp.sec * 10**9 + o.header.stamp.nanosec for _, o in odoms]
         assert stamps == sorted(stamps) and stamps[-1] > stamps[0]  # ticks go forward
         for _, o in odoms:

@@ -46,22 +46,22 @@ def test_two_namespaced_graphs_on_one_domain_each_equal_their_own_runner(ros_dom
 
 def test_namespaced_node_publishes_under_its_namespace_only(ros_domain, ros_context):
     """A node started by hand with -r __ns:=/auv7 publishes /auv7/cpt/cmd/find_plume, not /cpt/cmd/..."""
-    import time
-
     from rclpy import create_node
+
+    from cpt_ros.waits import wait_until
 
     p = subprocess.Popen([procs.executable("cpt_find_plume_node"), "--ros-args", "-r", "__ns:=/auv7"],
                          env=procs.ros_env(ros_domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node = create_node("ns_probe", context=ros_context)
     try:
-        deadline = time.monotonic() + 30
         wanted = {"/auv7/cpt/cmd/find_plume", "/auv7/nav/odom", "/auv7/sensors/fluorometer"}
-        names: set[str] = set()
-        while time.monotonic() < deadline and not wanted <= names:  # discovery brings them one by one
-            names = {n for n, _ in node.get_topic_names_and_types()}
-            time.sleep(0.1)
-        assert wanted <= names, names
-        assert not {"/cpt/cmd/find_plume", "/nav/odom"} & names
+
+        def names() -> set[str]:
+            return {n for n, _ in node.get_topic_names_and_types()}
+
+        # discovery brings them one by one; once the node's are in, none of its topics is outside /auv7
+        wait_until(lambda: wanted <= names(), "the node's namespaced topics", procs=[p], detail=names)
+        assert not {"/cpt/cmd/find_plume", "/nav/odom"} & names()
     finally:
         node.destroy_node()
         procs.stop(p, procs.STOP_DEADLINES)
