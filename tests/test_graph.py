@@ -15,6 +15,7 @@ import pytest
 
 from cpt_bringup import procs
 from cpt_bringup.graph import run_logs
+from cpt_ros.waits import wait_until
 
 pytestmark = pytest.mark.graph
 CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
@@ -108,10 +109,8 @@ def test_killing_find_plume_mid_mission_is_masked_and_reported(ros_domain, tmp_p
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=procs.ros_env(ros_domain))
     try:
-        t0 = time.monotonic()
-        while "mission started" not in _read(run / "logs" / "sim.log"):
-            assert time.monotonic() - t0 < 60 and p.poll() is None
-            time.sleep(0.05)
+        wait_until(lambda: "mission started" in _read(run / "logs" / "sim.log"), "the mission started",
+                   lambda: time.sleep(0.05), procs=[p])
         pid = json.loads((run / "pids.json").read_text())["find_plume"]
         os.kill(pid, signal.SIGKILL)
         out, err = p.communicate(timeout=200)

@@ -7,11 +7,11 @@ from __future__ import annotations
 import json
 import struct
 import threading
-import time
 
 import pytest
 
 from cpt_bringup import graph as G
+from cpt_ros.waits import DEADLINE_S, wait_until
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 OP_MESSAGE_DATA, OP_TIME = 0x01, 0x02
@@ -48,11 +48,9 @@ class _Tap:
         self.fed.append((topic, msg))
 
 
-def _spin_until(executor, cond, timeout=20.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not cond():
-        executor.spin_once(timeout_sec=0.05)
-    return cond()
+def _spin_until(executor, cond, what: str) -> None:
+    """Spin until ``cond()`` under the shared deadline (``cpt_ros.waits``), failing with ``what``."""
+    wait_until(cond, what, lambda: executor.spin_once(timeout_sec=0.05))
 
 
 def test_a_viz_tap_gets_tf_and_navigation_only_while_it_wants_them(ros_context):
@@ -80,7 +78,7 @@ def test_a_viz_tap_gets_tf_and_navigation_only_while_it_wants_them(ros_context):
         tap.want = {"/tf", "/nav/odom"}
         viz.watch()
         assert viz.nav_sub is not None
-        assert _spin_until(ex, lambda: viz.nav_sub.get_publisher_count() > 0)
+        _spin_until(ex, lambda: viz.nav_sub.get_publisher_count() > 0, "the navigation reader matched")
         msg = Odometry()
         msg.header.frame_id, msg.child_frame_id = "map", "base_link"
         msg.header.stamp.sec, msg.header.stamp.nanosec = 130, 500_000_000
@@ -88,7 +86,7 @@ def test_a_viz_tap_gets_tf_and_navigation_only_while_it_wants_them(ros_context):
         msg.pose.pose.orientation.w = 1.0
         tap.fed.clear()
         pub.publish(msg)
-        assert _spin_until(ex, lambda: {"/tf", "/nav/odom"} <= {t for t, _ in tap.fed}), tap.fed
+        _spin_until(ex, lambda: {"/tf", "/nav/odom"} <= {t for t, _ in tap.fed}, "/tf and /nav/odom fed to the tap")
         fed = dict(tap.fed)
         tf = fed["/tf"].transforms[0]
         assert (tf.header.frame_id, tf.child_frame_id) == ("map", "base_link")
@@ -128,7 +126,7 @@ def test_the_bridge_serves_fed_topics_without_a_ros_subscription(ros_context):
         with connect(f"ws://127.0.0.1:{bridge.port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5) as ws:
             channels = {}
             while not {"/state", "/stream"} <= channels.keys():
-                msg = json.loads(ws.recv(timeout=10))
+                msg = json.loads(ws.recv(timeout=DEADLINE_S))
                 if msg["op"] == "advertise":
                     channels.update({c["topic"]: c for c in msg["channels"]})
             assert channels["/stream"]["schemaName"] == "std_msgs/msg/String"
@@ -148,10 +146,10 @@ def test_the_bridge_serves_fed_topics_without_a_ros_subscription(ros_context):
     th = threading.Thread(target=client, daemon=True)
     th.start()
     try:
-        assert _spin_until(ex, lambda: bridge.wants("/stream") and bridge.wants("/state")), "never subscribed"
-        assert _spin_until(ex, lambda: any(s == 1 for s, _, _ in got["data"])), "latched state not resent"
+        _spin_until(ex, lambda: bridge.wants("/stream") and bridge.wants("/state"), "the client subscribed")
+        _spin_until(ex, lambda: any(s == 1 for s, _, _ in got["data"]), "the latched state resent")
         bridge.feed("/stream", String(data="hello"))
-        assert _spin_until(ex, lambda: any(s == 2 for s, _, _ in got["data"]) and got["time"])
+        _spin_until(ex, lambda: any(s == 2 for s, _, _ in got["data"]) and got["time"], "the stream and the time")
         assert not bridge.subs  # fed in-process: no ROS subscription was made for either
         from rclpy.serialization import deserialize_message
 

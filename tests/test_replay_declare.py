@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +15,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpt_bringup import procs
 from cpt_bringup.bag.reader import BagReader
+from cpt_ros.waits import wait_until
 
 pytestmark = pytest.mark.graph
 BAG = Path(__file__).resolve().parent.parent / "bags" / "paper_seed1.mcap"
@@ -53,10 +53,8 @@ def test_declare_node_fed_by_replay_publishes_the_recorded_point(ros_context, ro
                             capture_output=True, text=True, timeout=240, env=procs.ros_env(ros_domain))
     assert node.poll() is None, node.stderr.read()
     assert replay.returncode == 0, replay.stderr
-    t1 = time.monotonic()
-    while not got and time.monotonic() - t1 < 60:
-        ex.spin_once(timeout_sec=0.05)
-    assert got, "the replayed LCDPs produced no declaration"
+    wait_until(lambda: got, "a declaration from the replayed LCDPs", lambda: ex.spin_once(timeout_sec=0.05),
+               procs=[node])
     d = got[-1]
     assert math.hypot(d.point.x - recorded.point.x, d.point.y - recorded.point.y) <= 1e-9
     assert (d.header.stamp.sec, d.header.stamp.nanosec) == (recorded.header.stamp.sec, recorded.header.stamp.nanosec)

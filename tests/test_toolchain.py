@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +15,7 @@ from ros_publisher_child import sample_messages  # noqa: E402
 
 from cpt_bringup import procs  # noqa: E402
 from cpt_bringup.cli.main import main as cpt_main  # noqa: E402
+from cpt_ros.waits import wait_until  # noqa: E402
 
 
 @pytest.mark.parametrize("msg", sample_messages(), ids=lambda m: type(m).__name__)
@@ -26,16 +26,16 @@ def test_every_cpt_message_round_trips_through_rclpy_serialization(msg):
     assert back is not msg
 
 
-def _spin_until(node, context, cond, timeout):
+def _spin_until(node, context, cond, what: str, procs=()):
+    """Spin ``node`` until ``cond()`` (``cpt_ros.waits.wait_until``: a deadline, failing with ``what``)."""
     from rclpy.executors import SingleThreadedExecutor
 
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    t0 = time.monotonic()
-    while not cond() and time.monotonic() - t0 < timeout:
-        executor.spin_once(timeout_sec=0.05)
-    executor.remove_node(node)
-    return cond()
+    try:
+        return wait_until(cond, what, lambda: executor.spin_once(timeout_sec=0.05), procs=procs)
+    finally:
+        executor.remove_node(node)
 
 
 def test_each_message_type_crosses_processes_through_fast_dds(ros_context, spawn):
@@ -48,10 +48,12 @@ def test_each_message_type_crosses_processes_through_fast_dds(ros_context, spawn
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     for name, msg in expected.items():
         node.create_subscription(type(msg), f"/cpt_test/{name}", lambda m, n=name: got.setdefault(n, m), qos)
-    ok = _spin_until(node, ros_context, lambda: len(got) == len(expected) or child.poll() is not None, 30.0)
-    node.destroy_node()
+    try:
+        _spin_until(node, ros_context, lambda: len(got) == len(expected), "every message type", procs=[child])
+    finally:
+        node.destroy_node()
     assert child.poll() is None, child.stderr.read() if child.stderr else ""
-    assert ok and set(got) == set(expected)
+    assert set(got) == set(expected)
     for name, msg in expected.items():
         assert got[name] == msg, name
 
@@ -69,13 +71,13 @@ def test_console_script_node_accepts_ros_args_remaps_and_params(ros_context, spa
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(Lcdp, "/remapped/a", qos)
     got = []
-    node.create_subscription(Lcdp, "/remapped/b", got.append, qos)
-    assert _spin_until(node, ros_context, lambda: "renamed_relay" in node.get_node_names()
-                       and pub.get_subscription_count() > 0 and node.count_publishers("/remapped/b") > 0, 30.0)
+    relay = node.create_subscription(Lcdp, "/remapped/b", got.append, qos)
+    _spin_until(node, ros_context, lambda: "renamed_relay" in node.get_node_names()
+                and pub.get_subscription_count() > 0 and relay.get_publisher_count() > 0, "the renamed relay matched")
     msg = Lcdp()
     msg.point.x = 7.5
     pub.publish(msg)
-    _spin_until(node, ros_context, lambda: bool(got), 10.0)
+    _spin_until(node, ros_context, lambda: bool(got), "the relayed message")
     topics = dict(node.get_topic_names_and_types())
     node.destroy_node()
     assert got and got[0].point.x == 7.5

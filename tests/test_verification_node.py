@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
 
+from cpt_ros.waits import DiagnosticsLog, wait_until
 from cpt_sim.core.camera import CameraParams, SceneObject, camera_info, render
 
 CAM = CameraParams(altitude=2.0, tilt=0.2)
@@ -41,27 +41,20 @@ class Harness:
         self.exe = SingleThreadedExecutor(context=ctx)
         self.exe.add_node(self.node)
 
-    def spin_until(self, cond, timeout: float, proc=None) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if cond():
-                return True
-            if proc is not None and proc.poll() is not None:
-                raise AssertionError(f"node exited ({proc.returncode}): {proc.stderr.read()}")
-            self.exe.spin_once(timeout_sec=0.05)
-        return cond()
+    def step(self) -> None:
+        self.exe.spin_once(timeout_sec=0.05)
 
     def connect(self, proc) -> None:
-        ok = self.spin_until(lambda: self.pub.get_subscription_count() > 0
-                             and all(s.get_publisher_count() > 0 for s in self.node.subscriptions), 20.0, proc)
-        assert ok, "the verification node did not come up"
+        wait_until(lambda: self.pub.get_subscription_count() > 0
+                   and all(s.get_publisher_count() > 0 for s in self.node.subscriptions),
+                   "the verification node matched", self.step, procs=[proc])
 
-    def send(self, msg, proc, expect: int, timeout: float = 10.0) -> None:
+    def send(self, msg, proc, expect: int) -> None:
         n = len(self.verdicts)
         self.pub.publish(msg)
         if expect:
-            assert self.spin_until(lambda: len(self.verdicts) >= n + expect and len(self.masks) >= n + expect,
-                                   timeout, proc), "no verdict"
+            wait_until(lambda: len(self.verdicts) >= n + expect and len(self.masks) >= n + expect,
+                       f"{expect} verdict(s) and mask(s)", self.step, procs=[proc])
 
 
 @pytest.fixture
@@ -122,15 +115,10 @@ def test_node_survives_bad_frames_and_still_processes_the_next_good_one(ros_cont
 
     from cpt_ros.qos import RELIABLE
 
-    counts: dict[str, str] = {}
-
-    def on_diag(msg):
-        for st in msg.status:
-            if "cpt_source_verification" in st.name:
-                counts.update({kv.key: kv.value for kv in st.values})
-
-    h.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, RELIABLE)
-    assert h.spin_until(lambda: counts.get("rejected frames") == "4" and counts.get("frames") == "5", 5.0, node_proc), counts
+    diags = DiagnosticsLog()
+    h.node.create_subscription(DiagnosticArray, "/diagnostics", diags, RELIABLE)
+    counts = diags.wait("cpt_source_verification", {"rejected frames": 4, "frames": 5}, h.step, procs=[node_proc])
+    assert counts.get("rejected frames") == "4" and counts.get("frames") == "5", counts
     node_proc.terminate()
     _, err = node_proc.communicate(timeout=10)
     assert "dropped a frame" in err and "unsupported image encoding" in err
