@@ -49,15 +49,16 @@ def _listening_addresses(port: int) -> set[str]:
     return out
 
 
-def _wait_for_port(port: int, deadline: float, launch: subprocess.Popen) -> None:
-    while True:
+def _wait_for_port(port: int, launch: subprocess.Popen) -> None:
+    def accepts() -> bool:
         try:
             socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            return
+            return True
         except OSError:
-            assert launch.poll() is None, launch.communicate()[1][-2000:]
-            assert time.monotonic() < deadline, "the Foxglove server never accepted a connection"
-            time.sleep(0.2)
+            return False
+
+    wait_until(accepts, "the Foxglove server accepting a connection", lambda: time.sleep(0.2), procs=[launch],
+               detail=lambda: launch.communicate()[1][-2000:] if launch.poll() is not None else "")
 
 
 def test_foxglove_client_sees_channels_and_decodes_odom_and_markers(ros_domain, tmp_path):
@@ -71,7 +72,7 @@ def test_foxglove_client_sees_channels_and_decodes_odom_and_markers(ros_domain, 
                                      "--run-dir", str(tmp_path / "run"), "--record", str(bag)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain))
     try:
-        _wait_for_port(port, time.monotonic() + DEADLINE_S, launch)
+        _wait_for_port(port, launch)
         with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=5, max_size=None) as ws:
             assert ws.subprotocol == SUBPROTOCOL
             assert _listening_addresses(port) == {"0100007F"}, "the server must listen on 127.0.0.1 only"

@@ -16,7 +16,7 @@ import pytest
 
 from cpt_bringup import graph as G
 from cpt_bringup import procs
-from cpt_ros.waits import DEADLINE_S
+from cpt_ros.waits import DEADLINE_S, wait_until
 
 pytestmark = pytest.mark.graph
 TRACEBACK = "Traceback (most recent call last)"
@@ -149,13 +149,13 @@ def _launch(tmp_path: Path, domain: int) -> tuple[subprocess.Popen, Path]:
     p = subprocess.Popen([sys.executable, "-m", "cpt_bringup.cli.main", "launch", "--seed", "3", "--json",
                           "--domain", str(domain), "--run-dir", str(run), "--realtime", "1", "--isolated"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.monotonic()
     sim = run / "logs" / "sim.log"
-    while not (sim.exists() and "mission started" in sim.read_text(errors="replace")):
-        if p.poll() is not None or time.monotonic() - t0 > 60:
-            procs.stop(p)
-            pytest.fail(f"graph not up: {p.communicate()[1][-2000:]}")
-        time.sleep(0.2)
+    try:
+        wait_until(lambda: sim.exists() and "mission started" in sim.read_text(errors="replace"), "the mission started",
+                   lambda: time.sleep(0.2), procs=[p])
+    except AssertionError as exc:
+        procs.stop(p)
+        pytest.fail(f"graph not up ({exc}): {p.communicate()[1][-2000:]}")
     return p, run
 
 
