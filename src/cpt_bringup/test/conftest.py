@@ -1,4 +1,7 @@
-"""Rendered camera frames for the `cpt verify` tests (``cpt_vision.testing``, once per session)."""
+"""Rendered camera frames for the `cpt verify` tests (``cpt_vision.testing``, once per session); the
+peak memory of a call, for the hostile-input tests."""
+
+import tracemalloc
 
 import pytest
 
@@ -17,3 +20,19 @@ def frame_empty():
     frame = testing.frame_empty()
     assert not frame.source_mask.any(), "the empty seabed must not show the source"
     return frame
+
+
+@pytest.fixture
+def peak_memory():
+    """``measure(fn, *args)``: ``fn(*args)`` and the peak of the Python allocations it made, in bytes
+    (tracemalloc): what a refused hostile input must not cost, where a wall-time bound would race."""
+
+    def measure(fn, *args):
+        tracemalloc.start()
+        try:
+            out = fn(*args)
+            return out, tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    return measure

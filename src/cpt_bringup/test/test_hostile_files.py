@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import shutil
 import threading
-import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -140,17 +139,13 @@ def _bomb(path: Path, compression: str, n: int = 256 * 2**20, claim: int | None 
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
 @pytest.mark.parametrize("honest", [True, False])
-def test_a_decompression_bomb_is_refused_without_decompressing_it(tmp_path, capsys, compression, honest):
+def test_a_decompression_bomb_is_refused_without_decompressing_it(tmp_path, capsys, compression, honest,
+                                                                  peak_memory):
     """An honest size is refused before decompressing (ratio to the file); a lying one is caught
     once the output passes the size it claims (at most that + 1 byte is ever produced)."""
     bag = _bomb(tmp_path / "bomb.mcap", compression, claim=None if honest else 4096)
     assert bag.stat().st_size < 2 * 2**20
-    tracemalloc.start()
-    try:
-        code, out, err = run(capsys, "bag", "info", bag)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
+    (code, out, err), peak = peak_memory(run, capsys, "bag", "info", bag)
     assert peak < 64 * 2**20, peak  # never decompressed (what that saves in time is a figure, not a claim here)
     if honest:
         assert code == 2 and "decompression bomb" in err and "CPT_BAG_MAX_RATIO" in err

@@ -4,7 +4,6 @@ any work — never a traceback, an allocation of gigabytes, or a batch lost afte
 from __future__ import annotations
 
 import json
-import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -65,19 +64,14 @@ def test_deep_yaml_is_refused_not_a_recursion_error(tmp_path, capsys):
     assert code == 2 and "nested deeper" in err
 
 
-def test_a_billion_laughs_scenario_is_refused_fast_and_short(tmp_path, capsys):
+def test_a_billion_laughs_scenario_is_refused_fast_and_short(tmp_path, capsys, peak_memory):
     """443 bytes that expand to 10^9 values: 12 s, 1.2 GB and a 358 MB error line before."""
     text = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
     assert len(text) < 600
     f = tmp_path / "lol.yaml"
     f.write_text(text)
-    tracemalloc.start()
-    try:
-        code, _, err = run(capsys, "mission", "--scenario", f)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
+    (code, _, err), peak = peak_memory(run, capsys, "mission", "--scenario", f)
     # refused by the alias count before anything is expanded: no memory to speak of, a short line
     # (its speed is no claim here: a loaded machine changes it; that it never expands does not)
     assert code == 2 and "aliases expanded" in err and peak < 64 * 2**20 and len(err) < 600, (peak, len(err))
