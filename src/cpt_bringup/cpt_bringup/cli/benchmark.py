@@ -59,8 +59,11 @@ def _strategies(text: str | None) -> list[str]:
     return names
 
 
-def _scenarios(items: list[str], sets: list[str]) -> list[tuple[str, dict]]:
-    """(cell name, scenario) of each --scenarios item, validated before any mission runs."""
+def _cells(items: list[str], sets: list[str], strategies: list[str]) -> tuple[list[str], list[tuple[str, str, dict]]]:
+    """The scenario names and the (strategy, scenario name, scenario) cells, every one validated
+    before any mission runs. Each cell's scenario is loaded with its ``strategy`` set, as
+    ``cpt mission --set strategy=...`` loads it, so a peer declares with its own rule unless
+    ``--set declare.*`` says otherwise (``scenario.resolve_declare``)."""
     from cpt_bringup.core.scenario import ScenarioError, load_scenario
 
     names = [n.strip() for item in items for n in item.split(",") if n.strip()]
@@ -69,16 +72,20 @@ def _scenarios(items: list[str], sets: list[str]) -> list[tuple[str, dict]]:
     for item in sets:
         if item.partition("=")[0].strip() == "strategy":
             raise CptError("--set strategy=...: choose strategies with --strategies")
-    out: list[tuple[str, dict]] = []
+    seen: list[str] = []
+    cells: list[tuple[str, str, dict]] = []
     for n in names:
-        try:
-            sc = load_scenario(n, sets)
-        except ScenarioError as exc:
-            raise CptError(f"--scenarios {n}: {exc}") from None
-        if any(sc["name"] == name for name, _ in out):
-            raise CptError(f"--scenarios: two scenarios are named {sc['name']!r}")
-        out.append((sc["name"], sc))
-    return out
+        for strategy in strategies:
+            try:
+                sc = load_scenario(n, [*sets, f"strategy={strategy}"])
+            except ScenarioError as exc:
+                raise CptError(f"--scenarios {n}: {exc}") from None
+            if strategy == strategies[0]:
+                if sc["name"] in seen:
+                    raise CptError(f"--scenarios: two scenarios are named {sc['name']!r}")
+                seen.append(sc["name"])
+            cells.append((strategy, sc["name"], sc))
+    return seen, cells
 
 
 def _writable(path: Path) -> Path:
@@ -105,12 +112,8 @@ def run(args) -> int:
         raise CptError(f"--workers {args.workers}: expected at least 1")
     check_seed(args.seed)
     strategies = _strategies(args.strategies)
-    scenarios = _scenarios(args.scenarios, args.sets)
+    scenarios, cells = _cells(args.scenarios, args.sets, strategies)
     out = _writable(Path(args.out or f"runs/benchmark-{time.strftime('%Y%m%d-%H%M%S')}"))
-    cells = []
-    for name, sc in scenarios:
-        for strategy in strategies:
-            cells.append((strategy, name, {**sc, "strategy": strategy}))
     seeds = mc.mission_seeds(args.seed, args.runs)
     progress = mc.Progress(len(cells) * args.runs)
     t0 = time.perf_counter()
@@ -122,7 +125,7 @@ def run(args) -> int:
         return 130
     summaries = [bm.cell_summary(st, nm, sc, results, w) for st, nm, sc, results, w in done]
     meta = {"seed": args.seed, "runs": args.runs, "mission_seeds": "montecarlo.mission_seeds(seed, runs)",
-            "strategies": strategies, "scenarios": [n for n, _ in scenarios], "sets": list(args.sets),
+            "strategies": strategies, "scenarios": scenarios, "sets": list(args.sets),
             "workers": args.workers, "wall_s": wall, "cpu_s": _cpu_s(), "load_average": list(os.getloadavg()),
             "interrupted": interrupted}
     files = bm.write_outputs(out, done, summaries, meta)

@@ -25,8 +25,8 @@ from cpt_declare.core.methods import DeclareParams
 from cpt_peers.core.encounter import EncounterParams
 from cpt_peers.core.infotaxis import InfotaxisParams
 from cpt_peers.core.particle_filter import ParticleFilterParams
-from cpt_peers.core.surge_cast import SurgeCastParams
-from cpt_peers.core.surge_spiral import SurgeSpiralParams
+from cpt_peers.core.surge_cast import SurgeCastDeclare, SurgeCastParams
+from cpt_peers.core.surge_spiral import SurgeSpiralDeclare, SurgeSpiralParams
 from cpt_ros.fields import FieldSpec, field_spec
 from cpt_ros.types import IoParams
 from cpt_sim.core.obstacles import Obstacles, SonarParams, parse_obstacles
@@ -49,7 +49,9 @@ SECTIONS: dict[str, tuple[type, ...]] = {
     "behaviors.declare_source.": (DeclareSourceLayerParams,),
     "behaviors.geofence.": (GeofenceParams,),
     "behaviors.surge_cast.": (SurgeCastParams,),
+    "behaviors.surge_cast.declare.": (SurgeCastDeclare,),
     "behaviors.surge_spiral.": (SurgeSpiralParams,),
+    "behaviors.surge_spiral.declare.": (SurgeSpiralDeclare,),
     "behaviors.infotaxis.": (InfotaxisParams, EncounterParams),
     "behaviors.particle_filter.": (ParticleFilterParams, EncounterParams),
     "declare.": (DeclareParams,),
@@ -282,7 +284,21 @@ def particle_filter_params(s: dict) -> ParticleFilterParams:
                  sample_period=_sample_period(s), home=home_params(s), **_area(s))
 
 
+#: strategy -> the dataclass of its own declaration rule (scenario block ``behaviors.<strategy>.declare``):
+#: the peers whose LCDPs the Declare-Source layer declares from
+DECLARE_RULES = {"surge_cast": SurgeCastDeclare, "surge_spiral": SurgeSpiralDeclare}
+
+
+def declare_rules(s: dict) -> dict:
+    """Each peer's own declaration rule as the scenario gives it (``behaviors.<peer>.declare``); the
+    scenario loader has already put the scenario's strategy's rule into ``declare`` (or not, when
+    ``declare.*`` is given: ``scenario.resolve_declare``)."""
+    return {name: _fill(cls, s["behaviors"][name]["declare"]) for name, cls in DECLARE_RULES.items()}
+
+
 def declare_params(s: dict) -> DeclareParams:
+    """The declarator of this scenario: ``declare.*`` (resolved by the loader: the strategy's own rule
+    unless the file or ``--set`` gives ``declare.*``)."""
     return _fill(DeclareParams, s["declare"])
 
 
@@ -309,6 +325,7 @@ def build_all(s: dict) -> dict:
     from cpt_bringup.core.layers import LAYERS  # the registry imports this module
 
     return {"world": world_params(s), **{la.name: la.params(s) for la in LAYERS}, "declare": declare_params(s),
+            "declare_rules": declare_rules(s),
             "io": io_params(s),
             "scoring": scoring_params(s), "camera": camera_params(s), "sonar": sonar_params(s),
             "sim": sim_params(s, SimParams().seed)}

@@ -254,24 +254,68 @@ def _nest(key: str, value: Any) -> dict:
     return out
 
 
+def _overlay(name_or_file: str | None) -> tuple[dict | None, str]:
+    """The built-in NAME's or FILE's overlay on `paper` (None for `paper` itself) and the scenario's name."""
+    if not name_or_file or name_or_file == "paper":
+        return None, "paper"
+    if name_or_file in builtin_names():
+        return _builtin(name_or_file), name_or_file
+    path = Path(name_or_file)
+    if not path.exists():
+        raise ScenarioError(
+            f"scenario {brief(name_or_file, 120)} is neither a built-in ({', '.join(builtin_names())}) nor a file"
+        )
+    return _read_yaml(_read_file(path), str(path)), path.stem
+
+
 def load_scenario(name_or_file: str | None = None, sets: list[str] | None = None) -> dict:
     """Return the validated scenario dict: `paper` ⊕ built-in NAME or FILE ⊕ each ``--set``.
 
     ``name`` is the built-in scenario's name (``scenario["name"]``); built-ins other than
-    `paper` are themselves overlays on `paper`.
+    `paper` are themselves overlays on `paper`. ``declare`` is the declarator the mission uses
+    (``resolve_declare``: the strategy's own rule unless ``declare.*`` is given).
     """
-    overlay, name = None, "paper"
-    if name_or_file and name_or_file != "paper":
-        if name_or_file in builtin_names():
-            overlay, name = _builtin(name_or_file), name_or_file
-        else:
-            path = Path(name_or_file)
-            if not path.exists():
-                raise ScenarioError(
-                    f"scenario {brief(name_or_file, 120)} is neither a built-in ({', '.join(builtin_names())}) nor a file"
-                )
-            overlay, name = _read_yaml(_read_file(path), str(path)), path.stem
+    overlay, name = _overlay(name_or_file)
     return _compose(overlay, name, sets)
+
+
+def _declare_keys(overlay: dict | None, sets: list[str] | None) -> frozenset[str]:
+    """The ``declare.*`` keys an overlay (a scenario file, a built-in, a bag's metadata) or a ``--set`` gives."""
+    keys: set[str] = set()
+    if overlay is not None and isinstance(overlay.get("declare"), dict):
+        keys |= {k for k in overlay["declare"] if isinstance(k, str)}
+    for item in sets or []:
+        key, value = parse_set(item)
+        if key == "declare" and isinstance(value, dict):
+            keys |= {k for k in value if isinstance(k, str)}
+        elif key.startswith("declare."):
+            keys.add(key.split(".", 1)[1])
+    return frozenset(keys)
+
+
+def declare_given(name_or_file: str | None, sets: list[str] | None) -> frozenset[str]:
+    """The ``declare.*`` keys the scenario NAME or FILE and the ``--set``s give (``resolve_declare``)."""
+    return _declare_keys(_overlay(name_or_file)[0], sets)
+
+
+def resolve_declare(scenario: dict, given: frozenset[str] | set[str]) -> dict:
+    """Put the declarator the mission uses into ``scenario["declare"]`` (in place; returns it).
+
+    Precedence, the one rule for ``cpt mission``, ``montecarlo``, ``sweep``, ``benchmark`` and
+    ``launch`` (they all load scenarios here): if the scenario file or a ``--set`` gives any
+    ``declare.*`` key (``given``), ``declare`` is paper.yaml's with those keys — exactly what they
+    say, whatever the strategy; otherwise a strategy with its own rule
+    (``behaviors.<strategy>.declare``: the surge peers) declares with it (method, eps_t, n_dec),
+    and every other ``declare.*`` key keeps paper.yaml's value.
+    """
+    paper = _builtin_parsed("paper")["declare"]
+    out = {k: (scenario["declare"][k] if k in given else copy.deepcopy(v)) for k, v in paper.items()}
+    block = scenario["behaviors"].get(scenario.get("strategy", "paper"))
+    own = block.get("declare") if isinstance(block, dict) else None
+    if not given and isinstance(own, dict):
+        out.update(copy.deepcopy(own))
+    scenario["declare"] = out
+    return scenario
 
 
 def load_scenario_text(text: str, origin: str, sets: list[str] | None = None, default_name: str = "scenario") -> dict:
@@ -295,6 +339,7 @@ def _compose(overlay: dict | None, name: str, sets: list[str] | None) -> dict:
         key, value = parse_set(item)
         _merge(scenario, _nest(key, value), schema, "", valid)
     scenario["name"] = name
+    resolve_declare(scenario, _declare_keys(overlay, sets))
     _check_consistency(scenario)
     return scenario
 

@@ -150,6 +150,14 @@ def _set_text(key: str, value: Any) -> str:
     return f"{key}={json.dumps(value)}"
 
 
+def _declare_axes(keys: list[str]) -> frozenset[str]:
+    """The ``declare.*`` keys a grid gives (a ``declare`` block axis gives all of them)."""
+    out = {k.split(".", 1)[1] for k in keys if k.startswith("declare.")}
+    if "declare" in keys:
+        out |= set(scn.load_scenario("paper")["declare"])
+    return frozenset(out)
+
+
 def build_cells(scenario: str, sets: list[str], axes: list[Axis]) -> list[Cell]:
     """Every grid cell's scenario, validated before any mission runs (the scenario's one-line errors).
 
@@ -178,13 +186,12 @@ def build_cells(scenario: str, sets: list[str], axes: list[Axis]) -> list[Cell]:
             except scn.ScenarioError as exc:
                 raise CptError(f"--grid {a.key}={_fmt_value(v)}: {exc}") from None
             try:
-                vals.append(scn.get(one, a.key))
+                vals.append(scn.get(one, a.key))  # a block's value: the block with the mapping's keys set
             except (KeyError, TypeError):
                 raise CptError(f"--grid {a.key}: not a single scenario value; give a leaf key") from None
-            if isinstance(vals[-1], dict):
-                raise CptError(f"--grid {a.key}: is a block of keys; give a leaf key such as "
-                               f"{a.key}.{next(iter(vals[-1]))}")
         coerced.append(vals)
+    # the declarator of each cell: the cell's strategy's own rule unless declare.* is given (the loader's rule)
+    given = scn.declare_given(scenario, sets) | _declare_axes(keys)
     cells = []
     for i, combo in enumerate(itertools.product(*[range(len(a.values)) for a in axes])):
         s = copy.deepcopy(base)
@@ -194,6 +201,7 @@ def build_cells(scenario: str, sets: list[str], axes: list[Axis]) -> list[Cell]:
             for h in head:
                 node = node[h]
             node[last] = copy.deepcopy(vals[j])
+        scn.resolve_declare(s, given)
         params = {a.key: a.values[j] for a, j in zip(axes, combo, strict=True)}
         if len(axes) > 1:
             try:

@@ -113,24 +113,30 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     soft_memory: 300.0    # chosen: s a disc is kept; a guess from one stuck point must not wall off water the plume leads into for the whole mission
     max_soft: 16          # chosen: discs kept at most (oldest dropped)
     track_memory: 60.0    # chosen: s of own track kept to find the way back out
-  surge_cast:             # peer: surge up-flow, cast across with growing width (Kennedy & Marsh 1974; Li, Farrell & Carde 2001); LCDPs -> Declare-Source
+  surge_cast:             # peer: surge up-flow, GSL's three casts across the flow when lost (Kennedy & Marsh 1974; MAPIRlab GasSourceLocalization surge_cast); LCDPs -> Declare-Source
     surge_speed: 2.0      # chosen: as tracing (maintain_plume.speed)
     search_speed: 2.0     # chosen: as the cloverleaf (reacquire_plume.speed)
     max_duration: 60.0    # chosen: the cast is abandoned after 60 s, as the cloverleaf
     flow_tau: 2.0         # chosen: as find_plume
-    cast_width: 2.0       # chosen: m, half-width of the first leg, about the plume's half-width 5 m down-flow of the source
-    cast_growth: 2.0      # chosen: m, each leg 2 m wider than the last (the moth's casts of increasing amplitude)
-    cast_max_width: 12.0  # chosen: m, widest leg: six legs, ~40 s at 2 m/s, within the cloverleaf's 60 s
-    cast_drift: 1.0       # chosen: m down-flow per leg: a lost moth drifts downwind; back over the last hit after 4 legs
-    accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its half-width (as the cloverleaf's 1 m waypoint radius)
-  surge_spiral:           # peer: surge up-flow, Archimedean spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge); LCDPs -> Declare-Source
+    accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its waypoint's line (as the cloverleaf's 1 m waypoint radius)
+    cast_step: 2.0        # chosen: m, GSL's step (first cast s across, then 2s back twice): about the plume's half-width 5 m down-flow of the source
+    declare:              # surge-cast's own declaration rule (its LCDPs -> Declare-Source); any declare.* given by a file or --set replaces it
+      method: siz_t       # chosen: the paper's declarator
+      eps_t: 6.0          # chosen: m, the paper's
+      n_dec: 6            # chosen: the paper's
+  surge_spiral:           # peer: surge up-flow, GSL's square spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge; GSL surge_spiral); LCDPs -> Declare-Source
     surge_speed: 2.0      # chosen: as tracing
     search_speed: 2.0     # chosen: as the cloverleaf
     max_duration: 60.0    # chosen: as the cloverleaf
     flow_tau: 2.0         # chosen: as find_plume
-    spiral_gap: 4.0       # chosen: m between turns, twice the plume's width near the source, about the turn diameter at 2 m/s
-    spiral_max_radius: 12.0  # chosen: m, three turns, ~57 s of path at 2 m/s, as long as the cloverleaf
-    lookahead: 2.0        # chosen: m, pursuit distance along the spiral (the turn radius at 2 m/s)
+    accept_radius: 1.0    # chosen: m, as surge_cast
+    spiral_step: 4.0      # chosen: m, GSL's initSpiralStep (the first leg): the turn diameter at 2 m/s, the shortest leg the vehicle flies as a leg
+    spiral_gap: 4.0       # chosen: m, GSL's spiralStep_increment (turns this far apart): twice the plume's width near the source
+    spiral_max_radius: 12.0  # chosen: m, the spiral ends within 12 m of the loss point (~1 min of legs at 2 m/s, as the cloverleaf); GSL's is unbounded
+    declare:              # surge-spiral's own declaration rule; any declare.* given by a file or --set replaces it
+      method: siz_t       # chosen: the paper's declarator
+      eps_t: 6.0          # chosen: m, the paper's
+      n_dec: 6            # chosen: the paper's
   infotaxis:              # peer: Vergassola, Villermaux & Shraiman 2007 (Nature 445); declares itself, then goes home
     cell: 2.5             # chosen: m, posterior grid 40 x 40 (the plume map's), finer than the model's ~3 m width scale
     step: 2.0             # ref: one move to a neighbouring point per observation (Vergassola), 2 m = one 1.2 Hz sample at 2 m/s

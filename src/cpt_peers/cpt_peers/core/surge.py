@@ -3,15 +3,34 @@
 Kennedy & Marsh (Science 184, 1974) describe a male moth's answer to a pheromone plume: on contact
 it *surges* upwind; when the odor is lost it *casts* across the wind. Robotic plume tracers copy it:
 Li, Farrell & Cardé (Adaptive Behavior 9, 2001), Hayes, Martinoli & Goodman (IEEE Sensors J. 2(3),
-2002: "spiral-surge"), and the surge_cast / surge_spiral strategies of the MAPIRlab
-GasSourceLocalization suite users compare stacks with. This base class is the shared part:
+2002: "spiral-surge"), and the ``surge_cast`` / ``surge_spiral`` strategies of the MAPIRlab
+GasSourceLocalization suite (GSL: ``PlumeTracking``, ``SurgeCast``, ``SurgeSpiral`` of its
+``gsl_server``) users compare stacks with. cpt's peers follow GSL's moves (each subclass says
+where and why it differs). This base class is the shared part:
 
 * a detection (binary, ``concentration > threshold``) -> surge: head straight up-flow (into the
-  low-pass filtered measured flow) at ``surge_speed``, and keep surging for λ s after the last hit;
+  low-pass filtered measured flow) at ``surge_speed``, and keep surging for λ s after the last hit
+  (GSL: a surge goal ``step`` m up-wind after every stop that measured gas, interrupted when the
+  running mean of the last 10 readings falls below the threshold);
 * contact lost for λ s -> one last-detection point (an LCDP, the same definition as Maintain-Plume's,
-  Li et al. Sec. III-B) goes out, so the same Declare-Source layer (``declare.method``) declares
-  from it; then the subclass's loss manoeuvre (a cast or a spiral) runs until contact is regained
-  or it gives up, and Find-Plume (the layer below) resumes.
+  Li et al. Sec. III-B) goes out, so the Declare-Source layer declares from it with the peer's own
+  rule (``behaviors.<peer>.declare``); then the subclass's loss manoeuvre runs — waypoint legs
+  planned once, in the flow frame frozen at the loss (GSL locks the wind direction when a cast
+  begins) — until contact is regained (-> surge again, as GSL's "gas found" interrupt) or the
+  last leg is done; then the layer goes inactive and Find-Plume (the layer below) searches,
+  where GSL hands over to its random-walk exploration.
+
+Where cpt differs from GSL, and why:
+
+* No stop-and-measure. GSL's robot stops ``stop_and_measure_time`` (2 s) after every goal and
+  decides on the averaged readings; every strategy in cpt's harness senses on the move at the
+  fluorometer's 1.2 Hz, and an LCDP needs the last hit's position, so the peers sense as the
+  paper's behaviors do. A leg therefore ends when the vehicle has reached its waypoint's line
+  (within ``accept_radius``) rather than when a navigation goal reports success.
+* Exploration is Find-Plume's sweep, the search every strategy of the harness shares (GSL's
+  exploration — random goals within 0.5 m of the robot — would not find a plume 67 m from home).
+* No wind threshold: GSL does not surge or cast below ``th_wind_present``; cpt's scenarios always
+  have a measured current, so the peers steer by its low-pass whatever its speed.
 
 What differs from the paper's Maintain-Plume: no offset angle β towards the plume side and no
 counter-turn at a plume exit — the moth surges straight up-flow and only searches once lost.
@@ -22,11 +41,58 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from cpt_behaviors.core.geometry import FlowFilter
+from cpt_behaviors.core.geometry import FlowFilter, heading_to
 from cpt_behaviors.core.types import Command, DetectionParams, Lcdp, Sensing
-from cpt_ros.fields import FieldError, check, spec
+from cpt_declare.core.types import DeclareParams
+from cpt_ros.fields import FieldError, check, field_spec, spec
 
-__all__ = ["Surge", "SurgeParams"]
+__all__ = ["DeclareRule", "Leg", "Surge", "SurgeParams", "declare_field"]
+
+
+def declare_field(name: str, default):
+    """A field of a peer's declaration rule, bounded as the same ``declare.*`` field (one set of bounds)."""
+    fs = field_spec(DeclareParams, name)
+    return spec(default, lo=fs.lo, hi=fs.hi, unit=fs.unit, choices=fs.choices)
+
+
+@dataclass(frozen=True)
+class DeclareRule:
+    """A surge peer's own declaration rule: how the Declare-Source layer declares from its LCDPs.
+
+    The scenario block ``behaviors.<peer>.declare`` (each peer's subclass holds its defaults, chosen
+    by a tuning run; ``scenarios/paper.yaml`` says which). The rule replaces ``declare.method``,
+    ``declare.eps_t`` and ``declare.n_dec`` when the scenario's strategy is the peer, unless the
+    scenario file or ``--set`` gives any ``declare.*`` key: then ``declare.*`` is used as given
+    (``cpt_bringup.core.scenario.resolve_declare``).
+
+    Attributes
+    ----------
+    method : the declarator (``declare.method``): siz_t | joe2005 | refined.
+    eps_t : ε_T, m (``declare.eps_t``).
+    n_dec : N_dec (``declare.n_dec``).
+    """
+
+    method: str = declare_field("method", "siz_t")
+    eps_t: float = declare_field("eps_t", 6.0)
+    n_dec: int = declare_field("n_dec", 6)
+
+    def __post_init__(self):
+        check(self)
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a loss manoeuvre: its waypoint (x, y), m, and its unit direction of travel (ux, uy).
+    The leg is done once the vehicle is past the line through the waypoint across that direction
+    (within ``accept_radius``): a turn circle that misses the point still crosses the line."""
+
+    x: float
+    y: float
+    ux: float
+    uy: float
+
+    def done(self, x: float, y: float, accept: float) -> bool:
+        return (x - self.x) * self.ux + (y - self.y) * self.uy >= -accept
 
 
 @dataclass(frozen=True)
@@ -41,6 +107,8 @@ class SurgeParams:
     max_duration : s, the loss manoeuvre is abandoned this long after it started. Default 60.0 (as
         Reacquire-Plume's cloverleaf).
     flow_tau : s, time constant of the measured-flow low-pass. Default 2.0 (as every behavior).
+    accept_radius : m, a leg of the manoeuvre ends this close to its waypoint's line. Default 1.0
+        (as Reacquire-Plume's waypoints).
     """
 
     detection: DetectionParams = field(default_factory=DetectionParams)
@@ -48,6 +116,7 @@ class SurgeParams:
     search_speed: float = spec(2.0, lo=0.0, strict=True, hi=20.0, unit="m/s")
     max_duration: float = spec(60.0, lo=0.0, strict=True, hi=1e6, unit="s")
     flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
+    accept_radius: float = spec(1.0, lo=0.01, hi=100.0, unit="m")
 
     def __post_init__(self):
         if not isinstance(self.detection, DetectionParams):
@@ -56,16 +125,20 @@ class SurgeParams:
 
 
 class Surge:
-    """Surge + a loss manoeuvre; subclasses define ``NAME``, ``_start_search`` and ``_search``.
+    """Surge + a loss manoeuvre of waypoint legs; subclasses define ``NAME``, ``SEARCH`` (the phase
+    name) and ``_plan``.
 
     Attributes
     ----------
-    phase : "idle" (never in contact, or the search gave up: Find-Plume's turn), "surge", or the
-        subclass's search phase.
+    phase : "idle" (never in contact, or the search gave up: Find-Plume's turn), "surge", or
+        ``f"{SEARCH}_{k}"`` while flying leg k of the manoeuvre.
     t_last, x_last, y_last : T_last and the last detection point, or None before the first detection.
+    origin : (x, y) where contact was last lost (the manoeuvre's start), or None.
+    legs : the current manoeuvre's legs (planned when contact was lost), empty before.
     """
 
     NAME = "surge"
+    SEARCH = "search"
     #: each LCDP, popped after the step that made it (Declare-Source consumes it)
     OUTPUTS = ("lcdp",)
 
@@ -81,6 +154,9 @@ class Surge:
         self._searching = False
         self._t_search = 0.0
         self._pending: list[Lcdp] = []
+        self.origin: tuple[float, float] | None = None
+        self.legs: tuple[Leg, ...] = ()
+        self._leg = 0
         self.phase = "idle"
 
     def pop_lcdp(self) -> Lcdp | None:
@@ -108,16 +184,22 @@ class Surge:
             self._in_contact = False
             self._pending.append(Lcdp(self.t_last, self.x_last, self.y_last, *self._flow_last, t_first=self._t_first))
             self._searching, self._t_search = True, s.t
-            self._start_search(s)
+            self.origin = (s.x, s.y)
+            self.legs = tuple(self._plan(s.x, s.y, self._flow.upflow))
+            self._leg = 0
+            self.phase = f"{self.SEARCH}_0"
         if not self._searching:
             self.phase = "idle"
             return Command(self.NAME, False)
         if s.t - self._t_search > p.max_duration:
             return self._give_up()
-        heading = self._search(s)
-        if heading is None:
-            return self._give_up()
-        return self._cmd(heading, p.search_speed)
+        while self._leg < len(self.legs) and self.legs[self._leg].done(s.x, s.y, p.accept_radius):
+            self._leg += 1
+            self.phase = f"{self.SEARCH}_{self._leg}"
+        if self._leg >= len(self.legs):
+            return self._give_up()  # the last leg is done without a hit: hand back
+        leg = self.legs[self._leg]
+        return self._cmd(heading_to(s.x, s.y, leg.x, leg.y), p.search_speed)
 
     def _give_up(self) -> Command:
         self._searching = False
@@ -125,9 +207,7 @@ class Surge:
         return Command(self.NAME, False)
 
     # -- the loss manoeuvre ---------------------------------------------------------------------------
-    def _start_search(self, s: Sensing) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def _search(self, s: Sensing) -> float | None:  # pragma: no cover - abstract
-        """The heading (rad) of this tick, or None when the manoeuvre is complete without re-contact."""
+    def _plan(self, x: float, y: float, upflow: float) -> list[Leg]:  # pragma: no cover - abstract
+        """The manoeuvre's legs from the vehicle's position (x, y) when contact was lost, with the
+        up-flow direction ``upflow`` (rad) of that moment."""
         raise NotImplementedError

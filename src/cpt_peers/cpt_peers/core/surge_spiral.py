@@ -1,20 +1,28 @@
-"""Surge-spiral: surge up-flow in the plume, an Archimedean spiral once it is lost.
+"""Surge-spiral: surge up-flow in the plume, GSL's outward square spiral once it is lost.
 
 After Hayes, Martinoli & Goodman, "Distributed odor source localization" (IEEE Sensors J. 2(3),
 2002: the spiral-surge algorithm — spiral until a hit, surge upwind, spiral again when the hits
-stop), as the surge_spiral strategy of MAPIRlab GasSourceLocalization runs it. Written for cpt from
-those descriptions; the surge and the LCDP are ``cpt_peers.core.surge``.
+stop), with the moves of the ``surge_spiral`` strategy of MAPIRlab GasSourceLocalization
+(``SurgeSpiral::nextGoalSpiral``). Written for cpt from that description; the surge, the LCDP and the
+hand-back are ``cpt_peers.core.surge``.
 
-The spiral, centred on the vehicle's position C when contact is lost:
+GSL's spiral, from the vehicle's position P and heading when contact is lost (up-flow after the
+surge: cpt takes the up-flow direction û of that moment), with the first step s₀ (GSL's
+``initSpiralStep``) and the increment d (``spiralStep_increment``): leg i = 1, 2, ... turns 90°
+to the right of the previous one (the first to the right of û: a clockwise spiral) and is
+``s₀ + ⌊i/2⌋·d`` long — s₀, s₀+d, s₀+d, s₀+2d, s₀+2d, ... — so parallel legs of successive turns
+lie d apart: a plume wider than d cannot slip between two.
 
-    r(θ) = b·θ,   b = gap / (2π),   p(θ) = C + r(θ)·(cos(θ + θ₀), sin(θ + θ₀)),
+Where cpt differs, and why:
 
-counter-clockwise, θ₀ = the up-flow direction then (it opens towards the source), so successive
-turns are ``spiral_gap`` apart — a plume of that width cannot slip between two. The vehicle pursues
-the spiral: its goal is the first point p(θ) (θ only increases) at least ``lookahead`` ahead, so a
-vehicle with a turn radius larger than the innermost turns still follows it outwards instead of
-orbiting a point it cannot reach. The spiral gives up at ``spiral_max_radius`` (or after
-``max_duration``): Find-Plume sweeps again.
+* GSL's spiral is unbounded (it ends only at a hit or an obstacle); cpt's ends before the first
+  waypoint farther than ``spiral_max_radius`` from P (or after ``max_duration``) and hands back to
+  Find-Plume, whose sweep covers the area faster than a spiral grown beyond a few plume widths.
+* As GSL's code is written, ``SurgeSpiral::setCastGoal`` never marks the movement as recovering
+  the plume (``SurgeCast`` does), so its plume-tracking state machine treats every spiral goal as
+  a lost surge and restarts the spiral at each stop: the spiral never grows past its first leg.
+  cpt flies the spiral ``nextGoalSpiral`` describes (the same geometry as GSL's ``Spiral``
+  algorithm), which is what the strategy is documented to do.
 """
 
 from __future__ import annotations
@@ -22,15 +30,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from cpt_behaviors.core.geometry import heading_to
-from cpt_behaviors.core.types import Sensing
 from cpt_ros.fields import spec
 
-from .surge import Surge, SurgeParams
+from .surge import DeclareRule, Leg, Surge, SurgeParams, declare_field
 
-__all__ = ["SurgeSpiral", "SurgeSpiralParams", "spiral_point"]
+__all__ = ["SurgeSpiral", "SurgeSpiralDeclare", "SurgeSpiralParams", "spiral_legs"]
 
 NAME = "surge_spiral"
+
+
+@dataclass(frozen=True)
+class SurgeSpiralDeclare(DeclareRule):
+    """Surge-spiral's own declaration rule (``behaviors.surge_spiral.declare``; see ``DeclareRule``)."""
+
+    method: str = declare_field("method", "siz_t")
+    eps_t: float = declare_field("eps_t", 6.0)
+    n_dec: int = declare_field("n_dec", 6)
 
 
 @dataclass(frozen=True)
@@ -39,48 +54,47 @@ class SurgeSpiralParams(SurgeParams):
 
     Attributes
     ----------
-    spiral_gap : m between successive turns of the spiral. Default 4.0: twice the plume's width
-        5 m down-flow of the source, about the vehicle's turn diameter (2 x 2 m at 2 m/s, 1 rad/s).
-    spiral_max_radius : m, the spiral gives up at this radius. Default 12.0: three turns, ~110 m of
-        path (~57 s at 2 m/s), as long as Reacquire-Plume's 60 s cloverleaf.
-    lookahead : m, the pursuit distance along the spiral. Default 2.0 (the turn radius at 2 m/s).
+    spiral_step : s₀, m, GSL's ``initSpiralStep``: the first leg. Default 4.0: the vehicle's turn
+        diameter (2 x 2 m at 2 m/s, 1 rad/s), the shortest leg it flies as a leg.
+    spiral_gap : d, m, GSL's ``spiralStep_increment``: every second leg is this much longer, so
+        successive turns are d apart. Default 4.0: twice the plume's width near the source.
+    spiral_max_radius : m, the spiral ends before its first waypoint farther than this from where
+        contact was lost. Default 12.0: about a minute of legs at 2 m/s, as Reacquire-Plume's 60 s
+        cloverleaf.
     """
 
-    spiral_gap: float = spec(4.0, lo=0.1, hi=100.0, unit="m")
+    spiral_step: float = spec(4.0, lo=0.1, hi=1000.0, unit="m")
+    spiral_gap: float = spec(4.0, lo=0.1, hi=1000.0, unit="m")  # >= 0.1 m: at most ~4 x 10^4 legs
     spiral_max_radius: float = spec(12.0, lo=0.0, strict=True, hi=1000.0, unit="m")
-    lookahead: float = spec(2.0, lo=0.1, hi=100.0, unit="m")
 
 
-def spiral_point(cx: float, cy: float, b: float, theta: float, theta0: float) -> tuple[float, float]:
-    """p(θ) of the Archimedean spiral r = b·θ about (cx, cy), m."""
-    r = b * theta
-    return cx + r * math.cos(theta + theta0), cy + r * math.sin(theta + theta0)
+def spiral_legs(x: float, y: float, heading: float, step: float, gap: float, max_radius: float) -> list[Leg]:
+    """GSL's square spiral from (x, y) with the given initial heading (rad): legs turning right,
+    s₀, s₀+d, s₀+d, s₀+2d, ..., up to the last waypoint within ``max_radius`` of (x, y)."""
+    legs: list[Leg] = []
+    wx, wy = x, y
+    i = 1
+    while True:
+        d = heading - i * math.pi / 2.0
+        length = step + (i // 2) * gap
+        ux, uy = math.cos(d), math.sin(d)
+        nx, ny = wx + length * ux, wy + length * uy
+        if math.hypot(nx - x, ny - y) > max_radius:
+            return legs
+        legs.append(Leg(nx, ny, ux, uy))
+        wx, wy = nx, ny
+        i += 1
 
 
 class SurgeSpiral(Surge):
-    """Surge-spiral layer: surge, LCDP, spiral; inactive otherwise (Find-Plume below it sweeps)."""
+    """Surge-spiral layer: surge, LCDP, GSL's square spiral; inactive otherwise (Find-Plume below it sweeps)."""
 
     NAME = NAME
+    SEARCH = "spiral"
 
     def __init__(self, params: SurgeSpiralParams | None = None) -> None:
         super().__init__(params or SurgeSpiralParams())
-        self._theta = 0.0
 
-    def _start_search(self, s: Sensing) -> None:
-        self._centre = (s.x, s.y)
-        self._theta0 = self._flow.upflow
-        self._b = self.params.spiral_gap / (2.0 * math.pi)
-        self._theta = 0.0
-        self.phase = "spiral"
-
-    def _search(self, s: Sensing) -> float | None:
+    def _plan(self, x: float, y: float, upflow: float) -> list[Leg]:
         p: SurgeSpiralParams = self.params
-        cx, cy = self._centre
-        while True:
-            if self._b * self._theta > p.spiral_max_radius:
-                return None
-            gx, gy = spiral_point(cx, cy, self._b, self._theta, self._theta0)
-            if math.hypot(gx - s.x, gy - s.y) >= p.lookahead:
-                return heading_to(s.x, s.y, gx, gy)
-            # arc length ds = sqrt(r² + b²) dθ: advance ~0.25 m of spiral per step
-            self._theta += 0.25 / math.hypot(self._b * self._theta, self._b)
+        return spiral_legs(x, y, upflow, p.spiral_step, p.spiral_gap, p.spiral_max_radius)
