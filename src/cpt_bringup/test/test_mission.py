@@ -188,3 +188,23 @@ def test_a_mission_runs_its_process_blas_on_one_thread():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     threads = json.loads(out)
     assert len(threads) >= 2 and set(threads) == {1}, threads
+
+
+def test_the_mission_json_measures_why_a_search_went_as_it_did(paper):
+    """The keys the benchmark's two rules and its loss causes read: t_arrive_s (the references'
+    rule, mission.arrival_radius), t_within_s, min_distance_m, lcdp_near (LCDPs within the success
+    radius of the true source), t_no_contact_s of t_search_s (before the declaration)."""
+    m = Mission(paper, 1, trace=True)
+    r = m.run()
+    sx, sy = paper["source"]
+    lcdps = [(t, x, y) for t, x, y in m.trace.lcdps if t <= r["t_declare_s"] + m.t0]
+    assert r["lcdp_near"] == sum(((x - sx) ** 2 + (y - sy) ** 2) ** 0.5 <= 10.0 for _, x, y in lcdps) > 0
+    assert r["t_search_s"] == pytest.approx(r["t_declare_s"] + m.period, abs=1e-6)
+    assert 0.0 < r["t_no_contact_s"] < r["t_search_s"]
+    d = [((x - sx) ** 2 + (y - sy) ** 2) ** 0.5 for x, y in zip(m.trace.x, m.trace.y, strict=True)]
+    assert r["min_distance_m"] == pytest.approx(min(d))
+    assert r["t_within_s"] == pytest.approx(m.trace.t[next(i for i, e in enumerate(d) if e <= 10.0)] - m.t0)
+    arrived = next((i for i, e in enumerate(d) if e <= 2.0), None)
+    assert (r["t_arrive_s"] is None) == (arrived is None)
+    wide = run_mission(load_scenario("paper", ["mission.arrival_radius=10"]), 1)
+    assert wide["t_arrive_s"] == pytest.approx(r["t_within_s"])

@@ -83,7 +83,9 @@ def _fake(cell, index, outcome="success", declared=(21.5, 0.25), verified=None):
             "dx_m": 1.5 if declared else None, "dy_m": 0.25 if declared else None, "downflow_m": 1.5 if declared else None,
             "t_declare_s": 190.1 if declared else None, "t_d_s": 150.0 if declared else None, "t_mission_s": 350.0,
             "lcdp_count": 12, "verified": verified, "collisions": 0, "wall_s": 0.3,
-            "active_ticks": {"find_plume": 40 + index, "maintain_plume": 7}}
+            "active_ticks": {"find_plume": 40 + index, "maintain_plume": 7},
+            "t_arrive_s": 120.5 if declared else None, "t_within_s": 80.0, "min_distance_m": 0.75, "lcdp_near": 9,
+            "t_no_contact_s": 60.5, "t_search_s": 190.2}
 
 
 def test_store_round_trips_rows_and_cuts_a_partial_last_line(tmp_path):

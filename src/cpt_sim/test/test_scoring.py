@@ -52,3 +52,22 @@ def test_declaration_without_ever_being_near_has_no_t_d():
     s.declare(50.0, 45.0, 0.0)
     r = s.result(6, 0)
     assert r["outcome"] == "spurious" and r["t_d_s"] is None
+
+
+def test_the_references_rule_is_the_first_time_within_the_arrival_radius_by_t_max():
+    """GSL checkSourceFound / OTTO: the vehicle itself reached the source; no declaration needed."""
+    s = Scorer(P, t0=120.0)
+    s.observe(130.0, 25.0, 0.0)   # 5 m: within 10 m, not within 2 m
+    s.observe(140.0, 21.5, 0.0)   # 1.5 m: arrived
+    s.observe(150.0, 20.0, 0.1)   # closer still, later
+    r = s.result(0, 1)
+    assert r["outcome"] == "over_time" and r["t_arrive_s"] == pytest.approx(20.0)
+    assert r["t_within_s"] == pytest.approx(10.0) and r["min_distance_m"] == pytest.approx(0.1)
+    late = Scorer(P, t0=120.0)
+    late.observe(130.0, 40.0, 0.0)
+    late.observe(120.0 + 1000.5, 20.0, 0.0)  # after T_max: neither arrived nor closer
+    r = late.result(0, 1)
+    assert r["t_arrive_s"] is None and r["min_distance_m"] == pytest.approx(20.0)
+    wide = Scorer(ScoringParams(**{**P.__dict__, "arrival_radius": 6.0}), t0=120.0)
+    wide.observe(130.0, 25.0, 0.0)
+    assert wide.result(0, 1)["t_arrive_s"] == pytest.approx(10.0)

@@ -126,7 +126,7 @@ class Mission:
             if out == "lcdp":
                 if self.sim.scorer.declaration is not None:
                     continue  # after the declaration LCDPs change nothing (the declarator ignores them)
-                self.sim.lcdp(t)
+                self.sim.lcdp(t, value.x, value.y)
                 if self.trace is not None:
                     self.trace.lcdps.append((value.t_last, value.x, value.y))
             elif out == "declaration":

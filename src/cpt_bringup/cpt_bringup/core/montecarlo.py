@@ -27,7 +27,8 @@ PAPER_TABLE_I = {
 
 CSV_FIELDS = ["index", "seed", "outcome", "declared_x", "declared_y", "error_m", "dx_m", "dy_m",
               "downflow_m", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "verified", "collisions", "wall_s",
-              "active_ticks"]
+              "active_ticks", "t_arrive_s", "t_within_s", "min_distance_m", "lcdp_near", "t_no_contact_s",
+              "t_search_s"]
 
 
 def to_row(result: dict) -> dict:

@@ -95,12 +95,13 @@ KEYS: dict[str, tuple[tuple[type, str], ...]] = {
     **dict(_SENSORS),
     **dict(_RATES),
     **_IO,
-    "behaviors.threshold": ((DetectionParams, "threshold"),),
-    "behaviors.lambda_s": ((DetectionParams, "lambda_s"),),
+    "behaviors.threshold": ((DetectionParams, "threshold"), (SimParams, "contact_threshold")),
+    "behaviors.lambda_s": ((DetectionParams, "lambda_s"), (SimParams, "contact_hold_s")),
     "behaviors.reacquire_plume.max_duration": ((ReacquirePlumeParams, "max_duration"),
                                                (PlumeMapBehaviorParams, "reacquire_max_duration")),
     "mission.control_period": ((SimParams, "control_period"), (IoParams, "control_period")),
     "mission.success_radius": ((ScoringParams, "success_radius"),),
+    "mission.arrival_radius": ((ScoringParams, "arrival_radius"), (SimParams, "arrival_radius")),
     "mission.home_radius": ((DeclareSourceLayerParams, "home_radius"),),
     "mission.visit_declared": ((DeclareSourceLayerParams, "visit_declared"), (CameraTriggerParams, "enabled")),
 }
@@ -306,7 +307,9 @@ def sim_params(s: dict, seed: int) -> SimParams:
     """The world side of a mission (``cpt_sim.core.pipeline``): the runner's and the simulator node's."""
     m = s["mission"]
     return SimParams(world=world_params(s), seed=int(seed), control_period=float(m["control_period"]),
-                     success_radius=float(m["success_radius"]), t_max=float(s["t_max"]), camera=camera_params(s),
+                     success_radius=float(m["success_radius"]), t_max=float(s["t_max"]),
+                     arrival_radius=float(m["arrival_radius"]), contact_threshold=float(s["behaviors"]["threshold"]),
+                     contact_hold_s=float(s["behaviors"]["lambda_s"]), camera=camera_params(s),
                      sonar=sonar_params(s), obstacles=obstacles(s))
 
 
@@ -314,7 +317,8 @@ def scoring_params(s: dict) -> ScoringParams:
     """How the mission is scored, as ``SimMission`` builds it from ``sim_params`` (T_hard = 2 T_max)."""
     t_max = float(s["t_max"])
     return ScoringParams(source=_pair(s["source"]), success_radius=s["mission"]["success_radius"], t_max=t_max,
-                         t_hard=2.0 * t_max, flow_mean=_pair(s["flow"]["mean"]))
+                         t_hard=2.0 * t_max, flow_mean=_pair(s["flow"]["mean"]),
+                         arrival_radius=s["mission"]["arrival_radius"])
 
 
 def build_all(s: dict) -> dict:

@@ -38,7 +38,7 @@ from cpt_bringup.core import montecarlo as mc
 from cpt_bringup.core import scenario as scn
 from cpt_bringup.errors import CptError
 
-FORMAT = 2  # 2: the active_ticks column
+FORMAT = 3  # 2: the active_ticks column; 3: the references' rule and the loss measures (t_arrive_s ...)
 STORE_FIELDS = ["cell", *mc.CSV_FIELDS]
 # A task's missions: up to 50 while much is left, so Dask's cost per task (~5 ms measured with 2
 # workers) is ~0.03 % of a task (50 x ~0.3 s); fewer towards the end so the workers finish
@@ -50,7 +50,7 @@ DEFAULT_OBJECTIVE = "max:success_rate,min:mean_error_m,min:mean_t_d_s"
 RANKABLE = ("success_rate", "success", "spurious", "over_time", "mean_error_m", "mean_dx_m", "mean_dy_m",
             "mean_downflow_m", "within_2m", "within_2_5m", "within_5_10m", "mean_t_d_s", "mean_t_mission_s",
             "mean_error_declared_m", "collisions", "verified")
-_INT_FIELDS = {"cell", "index", "seed", "lcdp_count", "collisions"}
+_INT_FIELDS = {"cell", "index", "seed", "lcdp_count", "collisions", "lcdp_near"}
 _STR_FIELDS = {"outcome"}
 _TICKS_FIELDS = {"active_ticks"}
 _BOOL_FIELDS = {"verified"}

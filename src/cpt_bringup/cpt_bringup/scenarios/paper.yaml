@@ -207,6 +207,7 @@ declare:
 mission:
   control_period: 0.1   # chosen: behaviors and arbiter run at 10 Hz, the sensor rate
   success_radius: 10.0  # paper: success = declared within 10 m of the true source; also the T_D start radius
+  arrival_radius: 2.0   # chosen: the references' rule (GSL distance_found, OTTO's source cell): the vehicle came within 2 m of the source by T_max (t_arrive_s), about the camera's footprint
   home_radius: 2.0      # chosen: mission complete within 2 m of home, m
   command_timeout: 0.5  # chosen: s of ROS time a layer's command counts at the arbiter (5 control periods; 1 m at 2 m/s); a vehicle simulator's clock at R x real time multiplies the nodes' scheduling jitter by R: raise it with R
   visit_declared: false # paper: the vehicle returns home directly after declaring; true: visit the declared point and verify it with the camera (Sec. V)

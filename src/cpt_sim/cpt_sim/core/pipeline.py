@@ -60,6 +60,11 @@ class SimParams:
     success_radius : m, scoring: success if declared within this distance of the true source
         (paper: 10 m; also the T_D start radius).
     t_max : s, scoring: T_max; no declaration by then = over_time (paper: 1000 s).
+    arrival_radius : m, scoring by the references' rule: ``t_arrive_s`` is the first time within
+        this distance of the true source (``ScoringParams.arrival_radius``).
+    contact_threshold, contact_hold_s : the behaviors' detector (``behaviors.threshold``,
+        ``behaviors.lambda_s``), for the mission's measure of time out of the plume
+        (``t_no_contact_s``: no detection within the last ``contact_hold_s``, before the declaration).
     camera : the Source-Verification camera trigger.
     sonar : the forward sonar's geometry (used when there are obstacles).
     obstacles : rocks and kelp (``cpt_sim.core.obstacles.parse_obstacles``); empty = open water.
@@ -70,6 +75,9 @@ class SimParams:
     control_period: float = spec(0.1, **CONTROL_PERIOD)
     success_radius: float = spec(10.0, lo=0.0, hi=1000.0, unit="m")
     t_max: float = spec(1000.0, lo=1.0, hi=1e6, unit="s")
+    arrival_radius: float = spec(2.0, lo=0.0, hi=1000.0, unit="m")
+    contact_threshold: float = spec(1.0, lo=-1e30, hi=1e30)
+    contact_hold_s: float = spec(2.0, lo=0.0, hi=1e6, unit="s")
     camera: CameraTriggerParams = field(default_factory=CameraTriggerParams)
     sonar: SonarParams = field(default_factory=SonarParams)
     obstacles: Obstacles = field(default_factory=Obstacles)
@@ -115,10 +123,15 @@ class SimMission:
                       if params.has_obstacles else None)
         self.scorer = Scorer(ScoringParams(source=params.world.plume.source, success_radius=params.success_radius,
                                            t_max=params.t_max, t_hard=2.0 * params.t_max,
-                                           flow_mean=params.world.flow.mean), t0=self.t0)
+                                           flow_mean=params.world.flow.mean, arrival_radius=params.arrival_radius),
+                             t0=self.t0)
         self.camera = CameraTrigger(params.camera)
         self.verified: bool | None = None
         self.lcdp_emitted: list[float] = []
+        self._lcdp_near: list[bool] = []  # per LCDP: within success_radius of the true source
+        self._t_hit: float | None = None  # the last detection (contact_threshold), ROS time
+        self._ticks_searching = 0  # ticks sensed before (and at) the declaration
+        self._ticks_no_contact = 0  # ... of which no detection within contact_hold_s
         self.aborted: str | None = None
         # control ticks per behavior in control (the arbiter's choice), e.g. Avoid-Obstacle's share
         self.active_ticks: dict[str, int] = {}
@@ -145,12 +158,19 @@ class SimMission:
         self._truth = truth
         self.scorer.observe(t, truth.x, truth.y)
         self._track(ns, truth.x, truth.y)
+        readings = self.world.readings()
+        if readings.concentration > self.p.contact_threshold:
+            self._t_hit = t
+        if self.scorer.declaration is None and t - self.t0 <= self.p.t_max:
+            self._ticks_searching += 1
+            if self._t_hit is None or t - self._t_hit > self.p.contact_hold_s:
+                self._ticks_no_contact += 1
         picture = None
         if self.camera.check(t, truth.x, truth.y, self.scorer.declaration):
             picture = take_picture(self.world, self.camera.p, self.p.seed)
         ranges = (sonar_scan(self.field.obstacles, truth.x, truth.y, truth.yaw, self.p.sonar)
                   if self.field is not None else None)
-        return WorldTick(ns, t, self.world.readings(), truth, ranges, picture)
+        return WorldTick(ns, t, readings, truth, ranges, picture)
 
     def finished(self, t: float) -> bool:
         """Nothing can change the result any more (complete, declared late, out of time, or aborted)."""
@@ -206,9 +226,13 @@ class SimMission:
         if self.aborted is None:
             self.aborted = str(reason)
 
-    def lcdp(self, emitted_t: float) -> None:
-        """An LCDP emitted at tick time ``emitted_t``; the mission JSON counts those up to the declaration."""
+    def lcdp(self, emitted_t: float, x: float = math.nan, y: float = math.nan) -> None:
+        """An LCDP at (x, y), emitted at tick time ``emitted_t``; the mission JSON counts those up to
+        the declaration (``lcdp_count``), and those within ``success_radius`` of the true source
+        (``lcdp_near``)."""
         self.lcdp_emitted.append(float(emitted_t))
+        sx, sy = self.p.world.plume.source
+        self._lcdp_near.append(bool(math.hypot(x - sx, y - sy) <= self.p.success_radius))
 
     def verify(self, verified: bool) -> None:
         """Source-Verification's verdict on the picture."""
@@ -225,8 +249,12 @@ class SimMission:
         usual."""
         d = self.scorer.declaration
         limit = to_ns(d[0]) if d is not None else None
-        n = sum(1 for e in self.lcdp_emitted if limit is None or to_ns(e) <= limit)
-        out = self.scorer.result(n, self.p.seed)
+        counted = [limit is None or to_ns(e) <= limit for e in self.lcdp_emitted]
+        out = self.scorer.result(sum(counted), self.p.seed)
+        out["lcdp_near"] = sum(c and near for c, near in zip(counted, self._lcdp_near, strict=True))
+        # time out of the plume: no detection within contact_hold_s, before the declaration (or T_max)
+        out["t_no_contact_s"] = self._ticks_no_contact * self.period
+        out["t_search_s"] = self._ticks_searching * self.period
         # the search path (GSL's search distance): the true track up to the declaration, or the whole
         # track if nothing was declared; the stamp lookup makes it independent of when a report lands
         last = from_ns(self._track_ns[-1]) if self._track_ns else self.t0

@@ -6,6 +6,11 @@ vehicle is within 10 m of the source to the declaration; T_T from the start unti
 home again. All times are reported relative to the mission start ``t0`` (the simulator's clock
 includes the plume spin-up). Shared by the in-process runner and the simulator node, so both
 score identically.
+
+The references' rule is scored beside the paper's: GSL (``Algorithm::checkSourceFound``) and OTTO
+count a search as successful when the vehicle itself comes within a radius of the source (GSL's
+``distance_found``, OTTO's source cell), with no declaration; ``t_arrive_s`` is the first time the
+true vehicle is within ``arrival_radius`` of the source, at or before T_max (None: it never was).
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ class ScoringParams:
     t_hard : s, the return home may run past T_max (only a late *declaration* fails a mission);
         the mission stops here (>= t_max; the scenario uses 2 T_max).
     flow_mean : (u, v) mean flow, m/s, to split the error into down-flow (+) and cross-flow parts.
+    arrival_radius : m, the references' rule: the vehicle arrived when it came this close to the
+        true source by T_max (``t_arrive_s``). Default 2.0.
     """
 
     source: tuple[float, float] = spec((20.0, 0.0), lo=-1e5, hi=1e5, unit="m")
@@ -38,6 +45,7 @@ class ScoringParams:
     t_max: float = spec(1000.0, lo=1.0, hi=1e6, unit="s")
     t_hard: float = spec(2000.0, lo=1.0, hi=2e6, unit="s")
     flow_mean: tuple[float, float] = spec((2.0, 0.0), lo=-20.0, hi=20.0, unit="m/s")
+    arrival_radius: float = spec(2.0, lo=0.0, hi=1000.0, unit="m")
 
     def __post_init__(self):
         check(self)
@@ -51,14 +59,20 @@ class Scorer:
         self.p = params
         self.t0 = float(t0)
         self.t_first_within: float | None = None
+        self.t_arrive: float | None = None  # first time within arrival_radius, at or before T_max
+        self.min_distance = math.inf  # closest approach to the source by T_max, m
         self.declaration: tuple[float, float, float] | None = None  # (t, x, y), absolute time
         self.t_complete: float | None = None
 
     def observe(self, t: float, x: float, y: float) -> None:
         """The true vehicle position at a control tick (absolute time t, s)."""
-        if self.t_first_within is None and math.hypot(x - self.p.source[0], y - self.p.source[1]) \
-                <= self.p.success_radius:
+        d = math.hypot(x - self.p.source[0], y - self.p.source[1])
+        if self.t_first_within is None and d <= self.p.success_radius:
             self.t_first_within = t
+        if t - self.t0 <= self.p.t_max:
+            self.min_distance = min(self.min_distance, d)
+            if self.t_arrive is None and d <= self.p.arrival_radius:
+                self.t_arrive = t
 
     def declare(self, t: float, x: float, y: float) -> None:
         """A source declaration (the first one counts)."""
@@ -82,7 +96,10 @@ class Scorer:
         """The fixed mission JSON keys (README "Commands") plus dx/dy/down-flow detail keys."""
         out = {"outcome": "over_time", "declared": None, "error_m": None, "t_declare_s": None, "t_d_s": None,
                "t_mission_s": None if self.t_complete is None else self.t_complete - self.t0,
-               "lcdp_count": int(lcdp_count), "seed": int(seed), "dx_m": None, "dy_m": None, "downflow_m": None}
+               "lcdp_count": int(lcdp_count), "seed": int(seed), "dx_m": None, "dy_m": None, "downflow_m": None,
+               "t_arrive_s": None if self.t_arrive is None else self.t_arrive - self.t0,
+               "t_within_s": None if self.t_first_within is None else self.t_first_within - self.t0,
+               "min_distance_m": self.min_distance if math.isfinite(self.min_distance) else None}
         d = self.declaration
         if d is None or d[0] - self.t0 > self.p.t_max:
             return out

@@ -138,8 +138,8 @@ class SimNode(Node):
         self.sim.complete(from_ns(codec.time_ns(msg.stamp)))
 
     def on_lcdp(self, msg: Lcdp) -> None:
-        emitted, _ = codec.lcdp_from_msg(msg)
-        self.sim.lcdp(from_ns(emitted))
+        emitted, lc = codec.lcdp_from_msg(msg)
+        self.sim.lcdp(from_ns(emitted), lc.x, lc.y)
 
     def on_start(self, _msg: Empty) -> None:
         self.started = True
