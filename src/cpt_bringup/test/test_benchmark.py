@@ -5,15 +5,18 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
 from cpt_bringup.core import benchmark as bm
 from cpt_bringup.core import montecarlo as mc
+from cpt_bringup.core.scenario import load_scenario
 
 CELL_KEYS = ["strategy", "scenario", "runs", "success_rate", "spurious", "over_time", "mean_error_m", "mean_t_d_s",
-             "mean_t_mission_s", "mean_path_m"]
+             "mean_t_mission_s", "mean_path_m", "arrival_radius_m", "arrival_rate", "never_arrived",
+             "t_arrive_median_s", "t_arrive_p90_s", "t_arrive_p99_s"]
 
 
 def test_benchmark_json_has_the_fixed_cell_layout_and_a_file_scenario_is_named_by_its_stem(tmp_path, capsys):
@@ -70,6 +73,9 @@ def test_paper_row_equals_montecarlo_on_the_same_seeds(tmp_path, capsys):
     (["--scenarios", "paper", "--set", "declare.eps_tt=3"], "declare.eps_t"),
     (["--set", "strategy=infotaxis"], "--strategies"),
     (["--runs", "0"], "--runs"),
+    (["--arrival-radius", "-1"], "--arrival-radius"),
+    (["--arrival-radius", "nan"], "--arrival-radius"),
+    (["--arrival-radius", "3", "--set", "mission.arrival_radius=4"], "give the radius once"),
     (["--out", "/proc/cpt-benchmark"], "--out"),
 ])
 def test_bad_input_is_one_line_and_exit_2_before_any_mission(args, fragment, tmp_path, capsys, monkeypatch):
@@ -93,7 +99,7 @@ def test_unwritable_out_is_refused_before_any_mission(tmp_path, capsys, monkeypa
 
 
 def test_cell_summary_counts_paths_over_successes_and_divides_by_the_straight_line():
-    sc = {"home": [80.0, -30.0], "source": [20.0, 0.0]}
+    sc = load_scenario("paper")  # home (80, -30), source (20, 0)
     rs = [{"outcome": "success", "declared": [21, 0], "error_m": 1.0, "dx_m": 1.0, "dy_m": 0.0, "downflow_m": 1.0,
            "t_d_s": 10.0, "t_mission_s": 50.0, "path_m": 100.0},
           {"outcome": "spurious", "declared": [60, 0], "error_m": 40.0, "dx_m": 40.0, "dy_m": 0.0,
@@ -106,3 +112,60 @@ def test_cell_summary_counts_paths_over_successes_and_divides_by_the_straight_li
     assert s["spurious"] == 1 and s["over_time"] == 1
     lo, hi = s["spurious_ci95"]
     assert lo < 1 / 3 < hi
+
+
+def _r(outcome, t_arrive=None, t_within=None, lcdp_near=0, downflow=None, no_contact=50.0, search=100.0):
+    declared = outcome in ("success", "spurious")
+    return {"outcome": outcome, "declared": [21, 0] if declared else None, "error_m": 1.0 if declared else None,
+            "dx_m": 1.0 if declared else None, "dy_m": 0.0 if declared else None, "downflow_m": downflow,
+            "t_d_s": 10.0 if declared else None, "t_mission_s": 50.0, "path_m": 100.0, "t_arrive_s": t_arrive,
+            "t_within_s": t_within, "lcdp_near": lcdp_near, "t_no_contact_s": no_contact, "t_search_s": search,
+            "method": "siz_t"}
+
+
+def test_quantiles_count_a_mission_that_never_arrived_as_later_than_t_max():
+    xs = [10.0, 20.0, 30.0, math.inf]
+    assert bm.quantile(xs, 0.5) == pytest.approx(25.0)
+    assert bm.quantile(xs, 0.9) is None  # between 30 s and "never": beyond T_max
+    assert bm.quantile([1.0] * 100 + [math.inf], 0.99) == 1.0 and bm.quantile([], 0.5) is None
+
+
+def test_cell_summary_scores_both_rules_and_the_causes_of_every_failure():
+    sc = load_scenario("paper", ["strategy=surge_cast"])
+    rs = [_r("success", 100.0, 50.0, lcdp_near=20), _r("success", None, 60.0, lcdp_near=10),
+          _r("spurious", None, None, downflow=30.0), _r("over_time", 300.0, 80.0, lcdp_near=25),
+          _r("over_time", None, 90.0, lcdp_near=15), _r("over_time", None, None, no_contact=90.0)]
+    s = bm.cell_summary("surge_cast", "paper", sc, rs, 0.0)
+    assert (s["arrived"], s["arrival_rate"], s["never_arrived"]) == (2, 2 / 6, 4 / 6)
+    assert s["t_arrive_median_s"] is None and s["arrival_radius_m"] == 2.0
+    assert s["causes"] == {"spurious": 1, "never_near": 1, "near_undeclared": 2, "aborted": 0}
+    assert s["mean_spurious_downflow_m"] == 30.0 and s["lcdp_near_median_undeclared"] == 20.0
+    assert s["no_contact_share"] == pytest.approx(340.0 / 600.0)
+    assert s["declared_by"] == "siz_t 6 m / 6" or s["declared_by"].startswith(("siz_t", "refined", "joe2005"))
+
+
+def test_the_tables_show_both_rules_and_say_why_each_peer_below_the_paper_loses():
+    paper = bm.cell_summary("paper", "paper", load_scenario("paper"), [_r("success", 50.0, 20.0)] * 4, 0.0)
+    peer = bm.cell_summary("surge_spiral", "paper", load_scenario("paper", ["strategy=surge_spiral"]),
+                           [_r("success", 50.0, 20.0)] + [_r("over_time", None, 90.0, lcdp_near=24)] * 3, 0.0)
+    good = bm.cell_summary("surge_cast", "paper", load_scenario("paper", ["strategy=surge_cast"]),
+                           [_r("success", 50.0, 20.0)] * 4, 0.0)
+    text = bm.markdown_table([paper, peer, good])
+    assert "arrived [95 % CI]" in text and "never arrived" in text and "median / 90th / 99th" in text
+    why = text.split("Why a strategy below")[1]
+    assert "| surge_spiral | 3 of 4 |" in why and "surge_cast |" not in why, "only the peers below the paper"
+    (sentence,) = bm.why_sentences([paper, peer, good])
+    assert sentence.startswith("**surge_spiral** (1 of 4 successes against the paper's 4)")
+    assert "3 of its 3 failures came within 10 m of the source" in sentence and "median of 24 LCDPs" in sentence
+
+
+def test_arrival_radius_is_the_references_radius_in_every_cell(tmp_path, capsys):
+    out = tmp_path / "bm"
+    assert cpt_main(["benchmark", "--strategies", "paper,surge_cast", "--runs", "1", "--seed", "5", "--workers", "1",
+                     "--arrival-radius", "10", "--set", "t_max=200", "--out", str(out)]) == 0
+    capsys.readouterr()
+    doc = json.loads((out / "benchmark.json").read_text())
+    assert [c["arrival_radius_m"] for c in doc["cells"]] == [10.0, 10.0] and doc["arrival_radius"] == [10.0]
+    rows = list(csv.DictReader(open(out / "benchmark.csv")))
+    for r in rows:  # within 10 m = the T_D start radius: arrival is the first time within the success radius
+        assert r["t_arrive_s"] == r["t_within_s"]

@@ -72,7 +72,7 @@ def test_cast_is_gsl_s_then_2s_back_twice_across_the_flow_frozen_at_the_loss_the
     """GSL SurgeCast::setCastGoal: the wind direction locked when the cast begins, a first move of
     ``step`` to wind+90 deg, then two moves of 2 x step the other way, then "plume completely lost"
     (exploration: Find-Plume here)."""
-    p = SurgeCastParams(cast_step=4.0, accept_radius=0.5)
+    p = SurgeCastParams(cast_step=4.0, accept_radius=0.5, explore_duration=0.0)
     core, v = SurgeCast(p), vehicle_cls(60.0, 0.0, yaw=math.pi, max_turn_rate=20.0)  # agile: the legs' ends show
     t, _ = _lose_contact(core, v)
     ox, oy = core.origin
@@ -97,7 +97,7 @@ def test_cast_is_gsl_s_then_2s_back_twice_across_the_flow_frozen_at_the_loss_the
 def test_cast_legs_are_flown_by_a_vehicle_that_cannot_turn_on_the_spot(vehicle_cls):
     """With the paper's 1 rad/s yaw rate (2 m turn radius at 2 m/s) every leg still ends: a leg is
     done at its waypoint's line, which a turn circle cannot miss."""
-    p = SurgeCastParams()
+    p = SurgeCastParams(explore_duration=0.0)
     core, v = SurgeCast(p), vehicle_cls(60.0, 0.0, yaw=math.pi)
     t, _ = _lose_contact(core, v)
     oy = core.origin[1]
@@ -126,12 +126,41 @@ def test_a_hit_during_the_cast_ends_it_with_a_surge(vehicle_cls):
 
 
 def test_cast_is_abandoned_after_max_duration(vehicle_cls):
-    core = SurgeCast(SurgeCastParams(max_duration=3.0, cast_step=50.0))
+    core = SurgeCast(SurgeCastParams(max_duration=3.0, cast_step=50.0, explore_duration=0.0))
     v = vehicle_cls(60.0, 0.0, yaw=math.pi)
     t, _ = _lose_contact(core, v)
     t_start = t
     t, track = _fly(core, v, t)
     assert t - t_start == pytest.approx(3.0, abs=0.15) and core.phase == "idle"
+
+
+def test_after_the_casts_it_explores_by_a_random_walk_where_it_lost_the_plume_then_hands_back(vehicle_cls):
+    """GSL PlumeTracking::setExplorationGoal / Algorithm::getRandomPoseInMap: after the casts, random
+    goals within +-explore_step of the robot, one after the other; a hit there surges. cpt hands back
+    to Find-Plume after explore_duration."""
+    p = SurgeCastParams(explore_duration=40.0)
+    core, v = SurgeCast(p), vehicle_cls(60.0, 0.0, yaw=math.pi)
+    t, _ = _lose_contact(core, v)
+    t, track = _fly(core, v, t)
+    explore = [(x, y) for ph, x, y in track if ph == "explore"]
+    assert len(explore) == pytest.approx(40.0 / DT, abs=2), "explores for explore_duration, then hands back"
+    x0, y0 = explore[0]
+    # it stays where the plume was lost: within a few turn radii (2 m at 2 m/s), not a sweep
+    assert max(math.hypot(x - x0, y - y0) for x, y in explore) < 12.0
+    goals = set()
+    core2, v2 = SurgeCast(p), vehicle_cls(60.0, 0.0, yaw=math.pi)
+    t2, _ = _lose_contact(core2, v2)
+    for _ in range(400):
+        v2.apply(core2.step(v2.sense(t2, FLOW, MISS)), DT)
+        t2 += DT
+        if core2.phase == "explore":
+            goals.add((core2._goal.x, core2._goal.y))
+    assert len(goals) >= 5, "a random walk: a new goal each time one is reached"
+    assert core2.phase == "explore" and core2.step(v2.sense(t2, FLOW, HIT)).active and core2.phase == "surge"
+    # the same params give the same walk (runner and node: the layer's own seeded generator)
+    core3, v3 = SurgeCast(p), vehicle_cls(60.0, 0.0, yaw=math.pi)
+    t3, _ = _lose_contact(core3, v3)
+    assert _fly(core3, v3, t3)[1] == track
 
 
 @pytest.mark.parametrize("upflow_deg", [180.0, 90.0, -30.0])

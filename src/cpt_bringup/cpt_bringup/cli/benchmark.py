@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import resource
 import sys
@@ -16,13 +17,20 @@ COMMAND = "benchmark"
 HELP = "compare strategies (paper, surge-cast, surge-spiral, infotaxis, particle filter) over scenarios"
 DESCRIPTION = (
     "Runs every strategy x scenario cell on the same --runs mission seeds (derived from --seed as "
-    "`cpt montecarlo` derives them, so the paper row is `cpt montecarlo` on those seeds) and prints "
-    "success, spurious and over-time rates with 95 %% intervals, the mean error, T_D, T_T, the search "
-    "path and path / straight-line distance start -> source. Writes DIR/benchmark.json (cells: strategy, "
-    "scenario, runs, success_rate, spurious, over_time, mean_error_m, mean_t_d_s, mean_t_mission_s, "
-    "mean_path_m), DIR/benchmark.csv (one row per mission), DIR/benchmark.md (the table), "
-    "DIR/cells/<scenario>/<strategy>/summary.json and DIR/benchmark.png. Ctrl-C stops early and "
-    "writes the cells that finished."
+    "`cpt montecarlo` derives them, so the paper row is `cpt montecarlo` on those seeds; default seed 11, "
+    "a batch no strategy was tuned on) and prints two success rules side by side: the paper's (declared "
+    "within the success radius, 10 m, by T_max: success, spurious and over-time rates with 95 %% "
+    "intervals, the mean error, T_D) and the references' (GSL, OTTO: the vehicle came within "
+    "--arrival-radius of the source by T_max: the share that arrived, P(never arrived), the median / "
+    "90th / 99th percentile of the arrival time), with T_T and path / straight-line distance; then, "
+    "for each strategy below the paper's, why it loses (spurious, never near the source, near it but "
+    "undeclared with its LCDPs there, time out of the plume). Each peer declares with its own rule "
+    "(behaviors.<peer>.declare) unless --set declare.* says otherwise. Writes DIR/benchmark.json (cells: "
+    "strategy, scenario, runs, success_rate, spurious, over_time, mean_error_m, mean_t_d_s, "
+    "mean_t_mission_s, mean_path_m, arrival_radius_m, arrival_rate, never_arrived, t_arrive_median_s, "
+    "t_arrive_p90_s, t_arrive_p99_s; detail: each cell's full summary), DIR/benchmark.csv (one row per "
+    "mission), DIR/benchmark.md (the tables), DIR/cells/<scenario>/<strategy>/summary.json and "
+    "DIR/benchmark.png. Ctrl-C stops early and writes the cells that finished."
 )
 
 
@@ -35,7 +43,11 @@ def add_arguments(p):
                    help="built-in scenario names and/or YAML files, comma- or space-separated; a file's cell "
                         "is named by its file stem (default paper)")
     p.add_argument("--runs", type=int, default=300, help="missions per cell (default 300)")
-    p.add_argument("--seed", type=int, default=0, help="batch seed of the mission seeds (default 0, as montecarlo)")
+    p.add_argument("--seed", type=int, default=11,
+                   help="batch seed of the mission seeds (default 11: a hold-out batch; the peers are tuned on 7)")
+    p.add_argument("--arrival-radius", type=float, default=None, metavar="R",
+                   help="m, the references' rule: the vehicle came within R of the source by T_max (default: "
+                        "the scenario's mission.arrival_radius, 2 m)")
     p.add_argument("--workers", type=int, default=default_workers(), help="worker processes (default: cores)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override one scenario key in every cell, e.g. --set declare.method=refined (repeatable)")
@@ -112,7 +124,14 @@ def run(args) -> int:
         raise CptError(f"--workers {args.workers}: expected at least 1")
     check_seed(args.seed)
     strategies = _strategies(args.strategies)
-    scenarios, cells = _cells(args.scenarios, args.sets, strategies)
+    sets = list(args.sets)
+    if args.arrival_radius is not None:
+        if not (math.isfinite(args.arrival_radius) and args.arrival_radius >= 0.0):
+            raise CptError(f"--arrival-radius {args.arrival_radius}: expected a distance >= 0 m")
+        if any(s.partition("=")[0].strip() == "mission.arrival_radius" for s in sets):
+            raise CptError("--arrival-radius and --set mission.arrival_radius: give the radius once")
+        sets.append(f"mission.arrival_radius={args.arrival_radius!r}")
+    scenarios, cells = _cells(args.scenarios, sets, strategies)
     out = _writable(Path(args.out or f"runs/benchmark-{time.strftime('%Y%m%d-%H%M%S')}"))
     seeds = mc.mission_seeds(args.seed, args.runs)
     progress = mc.Progress(len(cells) * args.runs)
@@ -126,6 +145,7 @@ def run(args) -> int:
     summaries = [bm.cell_summary(st, nm, sc, results, w) for st, nm, sc, results, w in done]
     meta = {"seed": args.seed, "runs": args.runs, "mission_seeds": "montecarlo.mission_seeds(seed, runs)",
             "strategies": strategies, "scenarios": scenarios, "sets": list(args.sets),
+            "arrival_radius": sorted({sc["mission"]["arrival_radius"] for _, _, sc in cells}),
             "workers": args.workers, "wall_s": wall, "cpu_s": _cpu_s(), "load_average": list(os.getloadavg()),
             "interrupted": interrupted}
     files = bm.write_outputs(out, done, summaries, meta)

@@ -120,6 +120,10 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     flow_tau: 2.0         # chosen: as find_plume
     accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its waypoint's line (as the cloverleaf's 1 m waypoint radius)
     cast_step: 2.0        # chosen: m, GSL's step (first cast s across, then 2s back twice): about the plume's half-width 5 m down-flow of the source
+    explore_step: 1.0     # chosen: m, GSL's exploration draws random goals within +-0.5 m of the robot; scaled as the step (GSL 1 m -> 2 m)
+    explore_speed: 0.5    # chosen: m/s, GSL's robot walks its 0.5 m goals with 2 s stops (~0.2 m/s); at 0.5 m/s the vehicle turns within 0.5 m and walks the goals
+    explore_duration: 120.0  # chosen: s of GSL's random-walk exploration after the casts (GSL: forever), then Find-Plume: four ~31 s meander periods for the plume to come back
+    seed: 0               # chosen: the exploration's own generator seed, the same in runner and node
     declare:              # surge-cast's own declaration rule (its LCDPs -> Declare-Source); any declare.* given by a file or --set replaces it
       method: siz_t       # chosen: the paper's declarator
       eps_t: 6.0          # chosen: m, the paper's
@@ -127,12 +131,16 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
   surge_spiral:           # peer: surge up-flow, GSL's square spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge; GSL surge_spiral); LCDPs -> Declare-Source
     surge_speed: 2.0      # chosen: as tracing
     search_speed: 2.0     # chosen: as the cloverleaf
-    max_duration: 60.0    # chosen: as the cloverleaf
+    max_duration: 180.0   # chosen: s, only a spiral held up (an obstacle) is cut short: GSL's spiral has no time limit, cpt's ends at spiral_max_radius (a 24 m one takes ~90 s)
     flow_tau: 2.0         # chosen: as find_plume
     accept_radius: 1.0    # chosen: m, as surge_cast
     spiral_step: 4.0      # chosen: m, GSL's initSpiralStep (the first leg): the turn diameter at 2 m/s, the shortest leg the vehicle flies as a leg
     spiral_gap: 4.0       # chosen: m, GSL's spiralStep_increment (turns this far apart): twice the plume's width near the source
     spiral_max_radius: 12.0  # chosen: m, the spiral ends within 12 m of the loss point (~1 min of legs at 2 m/s, as the cloverleaf); GSL's is unbounded
+    explore_step: 1.0     # chosen: m, as surge_cast (unused while explore_duration is 0)
+    explore_speed: 0.5    # chosen: m/s, as surge_cast
+    explore_duration: 0.0 # chosen: no exploration after the spiral: GSL's spiral is unbounded and explores only when obstacles block it, so cpt hands back to Find-Plume
+    seed: 0               # chosen: as surge_cast
     declare:              # surge-spiral's own declaration rule; any declare.* given by a file or --set replaces it
       method: siz_t       # chosen: the paper's declarator
       eps_t: 6.0          # chosen: m, the paper's

@@ -17,8 +17,12 @@ where and why it differs). This base class is the shared part:
   rule (``behaviors.<peer>.declare``); then the subclass's loss manoeuvre runs — waypoint legs
   planned once, in the flow frame frozen at the loss (GSL locks the wind direction when a cast
   begins) — until contact is regained (-> surge again, as GSL's "gas found" interrupt) or the
-  last leg is done; then the layer goes inactive and Find-Plume (the layer below) searches,
-  where GSL hands over to its random-walk exploration.
+  last leg is done;
+* then GSL's exploration (``Algorithm::getRandomPoseInMap``): a random goal in the square of
+  half-width ``explore_step`` around the vehicle, the next one when it is reached — a random walk
+  that stays where the plume was lost and waits for the meander to bring it back — until a hit
+  or for ``explore_duration`` s; then the layer goes inactive and Find-Plume (the layer below)
+  sweeps the area.
 
 Where cpt differs from GSL, and why:
 
@@ -27,8 +31,9 @@ Where cpt differs from GSL, and why:
   fluorometer's 1.2 Hz, and an LCDP needs the last hit's position, so the peers sense as the
   paper's behaviors do. A leg therefore ends when the vehicle has reached its waypoint's line
   (within ``accept_radius``) rather than when a navigation goal reports success.
-* Exploration is Find-Plume's sweep, the search every strategy of the harness shares (GSL's
-  exploration — random goals within 0.5 m of the robot — would not find a plume 67 m from home).
+* The search before the first contact, and after ``explore_duration`` of exploration without
+  one, is Find-Plume's sweep, the search every strategy of the harness shares: GSL explores
+  forever, and its random walk would not find a plume 67 m from home.
 * No wind threshold: GSL does not surge or cast below ``th_wind_present``; cpt's scenarios always
   have a measured current, so the peers steer by its low-pass whatever its speed.
 
@@ -40,6 +45,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from cpt_behaviors.core.geometry import FlowFilter, heading_to
 from cpt_behaviors.core.types import Command, DetectionParams, Lcdp, Sensing
@@ -104,11 +111,22 @@ class SurgeParams:
     detection : threshold and λ (contact counts as lost λ s after the last detection; the LCDP rule).
     surge_speed : m/s up-flow while in contact. Default 2.0, the paper's tracing speed.
     search_speed : m/s during the cast or the spiral. Default 2.0 (as Reacquire-Plume).
-    max_duration : s, the loss manoeuvre is abandoned this long after it started. Default 60.0 (as
-        Reacquire-Plume's cloverleaf).
+    max_duration : s, the loss manoeuvre (cast or spiral) is cut short this long after it started,
+        and the exploration begins. Default 60.0 (as Reacquire-Plume's cloverleaf).
     flow_tau : s, time constant of the measured-flow low-pass. Default 2.0 (as every behavior).
     accept_radius : m, a leg of the manoeuvre ends this close to its waypoint's line. Default 1.0
         (as Reacquire-Plume's waypoints).
+    explore_step : m, half-width of the square GSL's exploration draws each random goal from,
+        around the vehicle. Default 1.0: GSL's 0.5 m, scaled as the cast step (GSL's default 1 m,
+        cpt's 2 m).
+    explore_speed : m/s during the exploration. Default 0.5: GSL's robot walks 0.5 m goals with
+        2 s stops (~0.2 m/s); at 0.5 m/s the vehicle turns within 0.5 m (1 rad/s), so it walks the
+        goals instead of circling them.
+    explore_duration : s of exploration after the manoeuvre before the layer hands back to
+        Find-Plume; 0 = none. Default 120.0: four large-meander periods (~31 s) for the plume to
+        come back.
+    seed : the exploration's own generator seed (its random goals), the same in runner and node.
+        Default 0.
     """
 
     detection: DetectionParams = field(default_factory=DetectionParams)
@@ -117,6 +135,10 @@ class SurgeParams:
     max_duration: float = spec(60.0, lo=0.0, strict=True, hi=1e6, unit="s")
     flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
     accept_radius: float = spec(1.0, lo=0.01, hi=100.0, unit="m")
+    explore_step: float = spec(1.0, lo=0.01, hi=1000.0, unit="m")
+    explore_speed: float = spec(0.5, lo=0.0, strict=True, hi=20.0, unit="m/s")
+    explore_duration: float = spec(120.0, lo=0.0, hi=1e6, unit="s")
+    seed: int = spec(0, lo=0, hi=4294967295)
 
     def __post_init__(self):
         if not isinstance(self.detection, DetectionParams):
@@ -130,8 +152,8 @@ class Surge:
 
     Attributes
     ----------
-    phase : "idle" (never in contact, or the search gave up: Find-Plume's turn), "surge", or
-        ``f"{SEARCH}_{k}"`` while flying leg k of the manoeuvre.
+    phase : "idle" (never in contact, or the search gave up: Find-Plume's turn), "surge",
+        ``f"{SEARCH}_{k}"`` while flying leg k of the manoeuvre, or "explore".
     t_last, x_last, y_last : T_last and the last detection point, or None before the first detection.
     origin : (x, y) where contact was last lost (the manoeuvre's start), or None.
     legs : the current manoeuvre's legs (planned when contact was lost), empty before.
@@ -157,6 +179,9 @@ class Surge:
         self.origin: tuple[float, float] | None = None
         self.legs: tuple[Leg, ...] = ()
         self._leg = 0
+        self._t_explore: float | None = None  # when the exploration began (None: not exploring)
+        self._goal: Leg | None = None
+        self._rng = np.random.default_rng(params.seed)
         self.phase = "idle"
 
     def pop_lcdp(self) -> Lcdp | None:
@@ -187,24 +212,40 @@ class Surge:
             self.origin = (s.x, s.y)
             self.legs = tuple(self._plan(s.x, s.y, self._flow.upflow))
             self._leg = 0
+            self._t_explore = self._goal = None
             self.phase = f"{self.SEARCH}_0"
         if not self._searching:
             self.phase = "idle"
             return Command(self.NAME, False)
-        if s.t - self._t_search > p.max_duration:
-            return self._give_up()
-        while self._leg < len(self.legs) and self.legs[self._leg].done(s.x, s.y, p.accept_radius):
-            self._leg += 1
-            self.phase = f"{self.SEARCH}_{self._leg}"
-        if self._leg >= len(self.legs):
-            return self._give_up()  # the last leg is done without a hit: hand back
-        leg = self.legs[self._leg]
-        return self._cmd(heading_to(s.x, s.y, leg.x, leg.y), p.search_speed)
+        if self._t_explore is None:
+            if s.t - self._t_search > p.max_duration:
+                return self._explore(s)
+            while self._leg < len(self.legs) and self.legs[self._leg].done(s.x, s.y, p.accept_radius):
+                self._leg += 1
+                self.phase = f"{self.SEARCH}_{self._leg}"
+            if self._leg < len(self.legs):
+                leg = self.legs[self._leg]
+                return self._cmd(heading_to(s.x, s.y, leg.x, leg.y), p.search_speed)
+        return self._explore(s)  # the last leg is done without a hit: GSL's exploration
 
-    def _give_up(self) -> Command:
-        self._searching = False
-        self.phase = "idle"
-        return Command(self.NAME, False)
+    def _explore(self, s: Sensing) -> Command:
+        """GSL's exploration: random goals in a square of half-width ``explore_step`` around the
+        vehicle, one after the other, for ``explore_duration``; then hand back to Find-Plume."""
+        p = self.params
+        if self._t_explore is None:
+            self._t_explore = s.t
+        if s.t - self._t_explore >= p.explore_duration:
+            self._searching = False
+            self.phase = "idle"
+            return Command(self.NAME, False)
+        self.phase = "explore"
+        if self._goal is None or self._goal.done(s.x, s.y, 0.0):
+            gx, gy = s.x + self._rng.uniform(-p.explore_step, p.explore_step), \
+                s.y + self._rng.uniform(-p.explore_step, p.explore_step)
+            d = math.hypot(gx - s.x, gy - s.y) or 1.0
+            # the goal is reached at its line (no accept radius: a goal 1 m away would count at once)
+            self._goal = Leg(gx, gy, (gx - s.x) / d, (gy - s.y) / d)
+        return self._cmd(heading_to(s.x, s.y, self._goal.x, self._goal.y), p.explore_speed)
 
     # -- the loss manoeuvre ---------------------------------------------------------------------------
     def _plan(self, x: float, y: float, upflow: float) -> list[Leg]:  # pragma: no cover - abstract

@@ -16,7 +16,8 @@ parameter, its surge step too):
    move once);
 
 no along-flow component. A hit on any leg ends the cast with a surge; after the third leg the
-plume counts as lost ("Gas plume completely Lost!") and the layer hands back: Find-Plume sweeps.
+plume counts as lost ("Gas plume completely Lost!") and GSL's exploration (a local random walk,
+``cpt_peers.core.surge``) waits for it, then the layer hands back: Find-Plume sweeps.
 The casts are not symmetric about P — GSL's second and third moves go the same way — and cpt
 keeps that. cpt adds only ``max_duration`` (a cast that cannot finish, e.g. held up by an
 obstacle, is abandoned).

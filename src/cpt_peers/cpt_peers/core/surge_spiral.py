@@ -61,11 +61,17 @@ class SurgeSpiralParams(SurgeParams):
     spiral_max_radius : m, the spiral ends before its first waypoint farther than this from where
         contact was lost. Default 12.0: about a minute of legs at 2 m/s, as Reacquire-Plume's 60 s
         cloverleaf.
+    max_duration : as the surge's; default 180.0: only a spiral held up (an obstacle) is cut short,
+        GSL's spiral has no time limit and cpt's ends at ``spiral_max_radius``.
+    explore_duration : as the surge's; default 0.0: GSL's spiral is unbounded and explores only
+        when obstacles block it, so after cpt's bounded spiral the layer hands back to Find-Plume.
     """
 
     spiral_step: float = spec(4.0, lo=0.1, hi=1000.0, unit="m")
     spiral_gap: float = spec(4.0, lo=0.1, hi=1000.0, unit="m")  # >= 0.1 m: at most ~4 x 10^4 legs
     spiral_max_radius: float = spec(12.0, lo=0.0, strict=True, hi=1000.0, unit="m")
+    max_duration: float = spec(180.0, lo=0.0, strict=True, hi=1e6, unit="s")
+    explore_duration: float = spec(0.0, lo=0.0, hi=1e6, unit="s")
 
 
 def spiral_legs(x: float, y: float, heading: float, step: float, gap: float, max_radius: float) -> list[Leg]:
