@@ -16,7 +16,11 @@ DESCRIPTION = (
     "machine as results/<name>.json (+ results/<name>.png), and rewrites the README's marked sections "
     "(<!-- results: NAME --> ... <!-- /results: NAME -->) from results/ only. --render rewrites the "
     "README without running anything; --check exits 1 when the README and results/ disagree. "
-    "All batches take about an hour on 2 idle cores; --only runs some."
+    "Each file's code_version is the git tree id of src/ (the same for the same code whatever commit "
+    "carries it); a src/ with uncommitted changes is refused (--allow-dirty marks it '-dirty'). "
+    "Each file's tuned_on names the batch seeds its strategies were tuned on (paper.yaml's "
+    "'# tuned on seeds' comments; per strategy for a benchmark). "
+    "All batches take about three hours on 2 idle cores; --only runs some."
 )
 
 
@@ -27,6 +31,8 @@ def add_arguments(p):
     p.add_argument("--check", action="store_true", help="only check that the README matches results/ (exit 1 if not)")
     p.add_argument("--results", default="results", metavar="DIR", help="results folder (default results/)")
     p.add_argument("--readme", default="README.md", metavar="FILE", help="README to render (default README.md)")
+    p.add_argument("--allow-dirty", action="store_true",
+                   help="run even with uncommitted changes in src/; the files' code_version is then marked '-dirty'")
 
 
 def _readme(path: str) -> tuple[Path, str]:
@@ -41,7 +47,10 @@ def run(args) -> int:
 
     if args.list:
         for b in R.BATCHES:
-            tuned = f"  (tuned on seeds {', '.join(map(str, b.tuned_on))})" if b.tuned_on else ""
+            on = b.tuned_on
+            if isinstance(on, dict):
+                on = sorted({s for v in on.values() for s in v})
+            tuned = f"  (tuned on seeds {', '.join(map(str, on))})" if on else ""
             print(f"{b.name:20s} ~{b.minutes:4.1f} min  {b.command}{tuned}\n{'':20s} {b.what}")
         print(f"total ~{sum(b.minutes for b in R.BATCHES):.0f} min on 2 idle cores")
         return 0
@@ -51,12 +60,13 @@ def run(args) -> int:
     readme_path, readme = _readme(args.readme)
     if not (args.render or args.check):
         batches = R.by_name([n for n in args.only.split(",") if n] if args.only else None)
+        R.code_version(allow_dirty=args.allow_dirty)  # a dirty src/ is one line before any batch runs
         total = sum(b.minutes for b in batches)
         done_min = 0.0
         for i, b in enumerate(batches, 1):
             print(f"cpt results: [{i}/{len(batches)}] {b.name}: {b.command}  (~{b.minutes:.0f} min; "
                   f"{total - done_min:.0f} min left)", file=sys.stderr, flush=True)
-            path = R.run_batch(b, results_dir)
+            path = R.run_batch(b, results_dir, allow_dirty=args.allow_dirty)
             done_min += b.minutes
             print(f"cpt results: wrote {path}", file=sys.stderr, flush=True)
     rendered = R.render(readme, R.load_results(results_dir))

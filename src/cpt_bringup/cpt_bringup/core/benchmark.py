@@ -172,9 +172,10 @@ def _below(rows: list[dict]) -> list[dict]:
     return [s for s in rows if s["strategy"] != "paper" and (paper is None or s["success"] < paper["success"])]
 
 
-def markdown_table(summaries: list[dict]) -> str:
+def markdown_table(summaries: list[dict], sentences: bool = True) -> str:
     """The benchmark tables, per scenario: both success rules side by side, then why each strategy
-    below the paper's loses (Markdown: the README's results section and benchmark.md)."""
+    below the paper's loses, and (``sentences``) one sentence per such strategy (Markdown: the
+    README's results section and benchmark.md)."""
     out = []
     for name in dict.fromkeys(s["scenario"] for s in summaries):
         rows = [s for s in summaries if s["scenario"] == name]
@@ -215,8 +216,9 @@ def markdown_table(summaries: list[dict]) -> str:
                 out.append(f"| {s['strategy']} | {n - s['success']} of {n} | {sp} | {c['never_near']} | {nu} | "
                            f"{'—' if share is None else f'{100 * share:.0f} %'} |")
             out.append("")
-            out += [f"* {line}" for line in why_sentences(rows)]
-            out.append("")
+            if sentences:
+                out += [f"* {line}" for line in why_sentences(rows)]
+                out.append("")
     return "\n".join(out)
 
 

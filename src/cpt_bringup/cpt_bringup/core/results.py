@@ -13,7 +13,15 @@ are rendered from those files only (``render``), so a number in them is a file's
 ``tests/test_results_readme.py`` fails when the README and ``results/`` disagree.
 
 Headline figures of tuned methods come from batch seeds that played no part in tuning; each
-batch names the seeds its method was tuned on (``tuned_on``) and the README prints them beside it.
+batch names the seeds its method was tuned on (``tuned_on``, per strategy for a benchmark) and the
+README prints them beside it. ``tuned_on`` is derived, never typed: a strategy's seeds are those its
+block of ``scenarios/paper.yaml`` names in ``# tuned on seeds 7 (results/tune_<strategy>.json): ...``
+comments (``tuning_seeds``), plus refined's (``REFINED_TUNING``) when it declares with refined.
+
+Provenance: ``code_version`` is the git tree id of ``src/`` (every package and the scenario files),
+which a re-commit of the same code keeps (a commit id does not); ``git log --reverse --format=%H
+--find-object=<id> | head -1`` names the first commit that has it. A ``src/`` with uncommitted
+changes is refused (``--allow-dirty``: the id of HEAD's tree, marked ``-dirty``).
 """
 
 from __future__ import annotations
@@ -34,7 +42,8 @@ from pathlib import Path
 
 from cpt_bringup.errors import CptError
 
-__all__ = ["BATCHES", "Batch", "by_name", "render", "run_batch", "SECTIONS"]
+__all__ = ["BATCHES", "Batch", "by_name", "code_version", "render", "run_batch", "SECTIONS", "tuned_on",
+           "tuning_seeds"]
 
 #: the seeds refined's parameters were tuned on (LCDP streams of 2 x 1000 missions replayed offline)
 REFINED_TUNING = (7, 2026)
@@ -42,6 +51,10 @@ REFINED_TUNING = (7, 2026)
 TABLE_SEED = 2026
 #: batch seed that played no part in any tuning (hold-out)
 HOLDOUT = (11, 5)
+#: the batch seed the peers are tuned on (missions montecarlo.mission_seeds(7, N); a second: 99)
+PEER_TUNING = 7
+#: the built-in robustness scenarios (the paper scenario changed; no code change)
+ROBUST = ("flow_north", "moved", "slow_flow", "diagonal")
 MAP = "behaviors.plume_map.enabled=true"
 REFINED = "declare.method=refined"
 
@@ -54,18 +67,56 @@ class Batch:
     kind: str  # montecarlo | benchmark | sweep | bench
     argv: tuple[str, ...]  # the cpt command line, without --out and --json
     what: str  # one line: what it answers
-    tuned_on: tuple[int, ...] = ()  # batch seeds the method's parameters were tuned on
     figure: str | None = None  # a file of the run's folder kept as results/<name>.png
     minutes: float = 2.0  # rough wall minutes on 2 idle cores (for --list and the progress line)
 
     @property
     def command(self) -> str:
-        return "cpt " + " ".join(self.argv)
+        return " ".join(["cpt", *(_quote(a) for a in self.argv)])
+
+    @property
+    def tuning(self) -> bool:
+        """A tuning run (``tune_<strategy>``): its figures are the tuning's, not a headline."""
+        return self.name.startswith("tune_")
+
+    @property
+    def tuned_on(self) -> list[int] | dict[str, list[int]]:
+        """The batch seeds its strategies were tuned on (per strategy for a benchmark), from
+        paper.yaml's ``# tuned on seeds`` comments (``tuned_on``)."""
+        return tuned_on(self)
 
 
-def _mc(name, what, *args, runs=1000, seed=TABLE_SEED, tuned_on=(), minutes=2.0) -> Batch:
+def _quote(arg: str) -> str:
+    """An argument as a shell needs it (a YAML list of rules has spaces and braces)."""
+    import shlex
+
+    return shlex.quote(arg)
+
+
+def _mc(name, what, *args, runs=1000, seed=TABLE_SEED, minutes=2.0) -> Batch:
     argv = ("montecarlo", "--runs", str(runs), "--seed", str(seed), *args)
-    return Batch(name, "montecarlo", argv, what, tuned_on, "montecarlo.png", minutes)
+    return Batch(name, "montecarlo", argv, what, "montecarlo.png", minutes)
+
+
+def _bm(name: str, scenario: str, what: str, minutes: float) -> Batch:
+    return Batch(name, "benchmark", ("benchmark", "--runs", "300", "--seed", str(HOLDOUT[0]), "--scenarios", scenario),
+                 what, "benchmark.png", minutes)
+
+
+#: the declaration rules a surge peer's tuning tries (behaviors.<peer>.declare): the paper's SIZ_T,
+#: wider zones and shorter windows for the peers' sparser, wider LCDP clusters, and refined
+PEER_RULES = ("[{method: siz_t, eps_t: 6, n_dec: 6}, {method: siz_t, eps_t: 8, n_dec: 4}, "
+              "{method: siz_t, eps_t: 10, n_dec: 4}, {method: siz_t, eps_t: 12, n_dec: 4}, "
+              "{method: siz_t, eps_t: 8, n_dec: 3}, {method: siz_t, eps_t: 10, n_dec: 3}, "
+              "{method: siz_t, eps_t: 10, n_dec: 6}, {method: refined, eps_t: 6, n_dec: 6}]")
+
+
+def _tune(strategy: str, grid: tuple[str, ...], runs: int, what: str, minutes: float) -> Batch:
+    """A peer's tuning: one ``cpt sweep`` on the tuning seed, the paper scenario, within the
+    budget every strategy gets (at most 2000 missions: cells x runs)."""
+    argv = ("sweep", "--set", f"strategy={strategy}", *(x for g in grid for x in ("--grid", g)),
+            "--grid", f"behaviors.{strategy}.declare={PEER_RULES}", "--runs", str(runs), "--seed", str(PEER_TUNING))
+    return Batch(f"tune_{strategy}", "sweep", argv, what, "heatmap.png", minutes)
 
 
 def _set(*kv: str) -> tuple[str, ...]:
@@ -74,31 +125,35 @@ def _set(*kv: str) -> tuple[str, ...]:
 
 BATCHES: tuple[Batch, ...] = (
     _mc("table1_siz_t", "Table I: the paper's method (SIZ_T, eps_T = 6 m, N_dec = 6) on the paper scenario"),
-    _mc("refined_holdout_11", "refined on a hold-out batch", *_set(REFINED), seed=11, tuned_on=REFINED_TUNING),
-    _mc("refined_holdout_5", "refined on a second hold-out batch", *_set(REFINED), seed=5, tuned_on=REFINED_TUNING),
+    _mc("refined_holdout_11", "refined on a hold-out batch", *_set(REFINED), seed=11),
+    _mc("refined_holdout_5", "refined on a second hold-out batch", *_set(REFINED), seed=5),
     *(_mc(f"robust_{sc}", f"SIZ_T on the {sc} scenario, no code change", "--scenario", sc, runs=300, minutes=0.8)
-      for sc in ("flow_north", "moved", "slow_flow", "diagonal")),
+      for sc in ROBUST),
     _mc("map_off_siz_t", "SIZ_T without the plume map (the pair of map_siz_t)", runs=300, seed=11, minutes=0.7),
     _mc("map_siz_t", "SIZ_T with Construct-Plume-Map", *_set(MAP), runs=300, seed=11, minutes=3.0),
     _mc("map_off_refined", "refined without the plume map (the pair of map_refined)", *_set(REFINED), runs=300,
-        seed=11, tuned_on=REFINED_TUNING, minutes=0.7),
-    _mc("map_refined", "refined with Construct-Plume-Map", *_set(REFINED, MAP), runs=300, seed=11,
-        tuned_on=REFINED_TUNING, minutes=3.0),
+        seed=11, minutes=0.7),
+    _mc("map_refined", "refined with Construct-Plume-Map", *_set(REFINED, MAP), runs=300, seed=11, minutes=3.0),
     _mc("obstacles", "SIZ_T with rocks and kelp between home and the source; the share of ticks per layer",
         "--scenario", "obstacles", runs=300, seed=11, minutes=1.5),
-    Batch("benchmark_paper", "benchmark",
-          ("benchmark", "--runs", "300", "--seed", str(TABLE_SEED), "--scenarios", "paper"),
-          "the paper's strategy against four peers on the paper scenario", (), "benchmark.png", 6.0),
-    Batch("benchmark_others", "benchmark",
-          ("benchmark", "--runs", "300", "--seed", str(TABLE_SEED), "--scenarios", "flow_north,moved"),
-          "the same on two other scenarios", (), "benchmark.png", 12.0),
+    # the peers' tuning (seed 7, paper scenario; <= 2000 missions each), then the benchmark on the hold-out seed
+    _tune("surge_cast", ("behaviors.surge_cast.cast_step=2,4", "behaviors.surge_cast.explore_duration=0,120"), 62,
+          "surge-cast's tuning: GSL's step, the exploration's length and the declaration rule (32 cells x 62)", 30.0),
+    _tune("surge_spiral", ("behaviors.surge_spiral.spiral_max_radius=12,24",), 125,
+          "surge-spiral's tuning: the spiral's extent and the declaration rule (16 cells x 125)", 30.0),
+    _bm("benchmark_paper", "paper", "the paper's strategy against four peers on the paper scenario, both rules",
+               8.0),
+    *(_bm(f"benchmark_{sc}", sc, f"the same on the {sc} robustness scenario", 8.0) for sc in ROBUST),
     Batch("sweep_eps_t_n_dec", "sweep",
           ("sweep", "--grid", "declare.eps_t=2:10:2", "--grid", "declare.n_dec=3,4,6,8", "--runs", "30",
            "--seed", str(TABLE_SEED)),
-          "SIZ_T's two parameters: success, error and T_D over eps_T x N_dec", (), "heatmap.png", 1.5),
+          "SIZ_T's two parameters: success, error and T_D over eps_T x N_dec", "heatmap.png", 1.5),
     Batch("bench", "bench", ("bench",), "speed: simulator, graph, bags, vision, viz, plume map, Monte Carlo",
-          (), None, 6.0),
+          None, 6.0),
 )
+#: the benchmark batches the README's benchmark section shows (paper scenario first)
+BENCHMARKS = tuple(b.name for b in BATCHES if b.kind == "benchmark")
+TUNINGS = tuple(b.name for b in BATCHES if b.tuning)
 
 
 def by_name(names: list[str] | None) -> list[Batch]:
@@ -113,19 +168,110 @@ def by_name(names: list[str] | None) -> list[Batch]:
 
 
 # ------------------------------------------------------------------------------------ provenance
-def code_version(repo: Path | None = None) -> str:
-    """``git describe --always --dirty`` of the checkout, or the package version outside git."""
+def _repo() -> Path:
+    return Path(__file__).resolve().parents[4]
+
+
+def _git(repo: Path, *args: str) -> str | None:
+    try:
+        out = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def code_version(repo: Path | None = None, allow_dirty: bool = False) -> str:
+    """The git tree id of ``src/`` at HEAD: the code and the scenario files that produced a figure,
+    the same id for the same code whichever commit carries it (a commit re-made after a red CI keeps
+    it). A ``src/`` with uncommitted or untracked changes is refused (CptError) — its figures would
+    name code nobody can check out — unless ``allow_dirty``: then HEAD's tree id + ``-dirty``.
+    Outside a git checkout: ``cpt <version>``."""
     import cpt_bringup
 
-    repo = repo or Path(__file__).resolve().parents[4]
-    try:
-        out = subprocess.run(["git", "-C", str(repo), "describe", "--always", "--dirty", "--abbrev=12"],
-                             capture_output=True, text=True, timeout=10)
-        if out.returncode == 0 and out.stdout.strip():
-            return out.stdout.strip()
-    except (OSError, subprocess.TimeoutExpired):
-        pass
-    return f"cpt {cpt_bringup.__version__}"
+    repo = repo or _repo()
+    tree = _git(repo, "rev-parse", "HEAD:src")
+    if not tree:
+        return f"cpt {cpt_bringup.__version__}"
+    changed = _git(repo, "status", "--porcelain", "--untracked-files=all", "--", "src")
+    if changed:
+        if not allow_dirty:
+            first = changed.splitlines()[0].strip()
+            raise CptError(f"src/ has uncommitted changes ({first}{', ...' if len(changed.splitlines()) > 1 else ''}): "
+                           "commit them first, so the results name code a reader can check out "
+                           "(or --allow-dirty to mark them '-dirty')")
+        return f"{tree}-dirty"
+    return tree
+
+
+def tuning_seeds(text: str | None = None) -> dict[str, list[int]]:
+    """strategy -> the batch seeds its parameters were tuned on: every ``# tuned on seeds A, B
+    (results/tune_<strategy>.json): ...`` comment inside its ``behaviors.<strategy>`` block of
+    ``scenarios/paper.yaml`` (``text``: that file's text)."""
+    from importlib import resources
+
+    text = text if text is not None else (resources.files("cpt_bringup") / "scenarios" / "paper.yaml").read_text()
+    out: dict[str, set[int]] = {}
+    section, block = None, None
+    for line in text.splitlines():
+        body = line.split("#", 1)[0]
+        indent = len(line) - len(line.lstrip(" "))
+        if body.strip():
+            if indent == 0:
+                section, block = body.split(":", 1)[0].strip(), None
+            elif indent == 2 and section == "behaviors":
+                block = body.split(":", 1)[0].strip()
+        m = TUNED.search(line)
+        if m and section == "behaviors" and block is not None and indent > 2:
+            out.setdefault(block, set()).update(int(s) for s in m.group("seeds").split(","))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+#: the fixed form of a tuned value's comment in paper.yaml (ISSUE 25's convention)
+TUNED = re.compile(r"# tuned on seeds (?P<seeds>\d+(?:, \d+)*) \(results/(?P<file>tune_[a-z_]+)\.json\): \S")
+
+
+def _options(argv: tuple[str, ...]) -> dict[str, list[str]]:
+    """A batch's cpt options: flag -> its values (``--set``/``--grid`` repeat; ``--scenarios`` nargs)."""
+    out: dict[str, list[str]] = {}
+    flag = None
+    for a in argv[1:]:
+        if a.startswith("--"):
+            flag = a
+            out.setdefault(flag, [])
+        elif flag is not None:
+            out[flag].append(a)
+    return out
+
+
+def _scenario_seeds(scenario: dict, seeds: dict[str, list[int]]) -> list[int]:
+    from cpt_bringup.core.layers import declare_method
+
+    out = set(seeds.get(scenario["strategy"], ()))
+    if declare_method(scenario) == "refined":
+        out |= set(REFINED_TUNING)
+    return sorted(out)
+
+
+def tuned_on(batch: Batch, yaml_text: str | None = None) -> list[int] | dict[str, list[int]]:
+    """The seeds the batch's strategies were tuned on, as its scenarios load now: a benchmark per
+    strategy, another batch for its one strategy (the union over a grid of strategies)."""
+    from cpt_bringup.core import scenario as scn
+    from cpt_bringup.core.layers import STRATEGIES
+
+    if batch.kind == "bench":
+        return []
+    seeds = tuning_seeds(yaml_text)
+    o = _options(batch.argv)
+    sets = o.get("--set", [])
+    if batch.kind == "benchmark":
+        strategies = o["--strategies"][0].split(",") if "--strategies" in o else list(STRATEGIES)
+        name = (o.get("--scenarios") or ["paper"])[0].split(",")[0]
+        return {st: _scenario_seeds(scn.load_scenario(name, [*sets, f"strategy={st}"]), seeds) for st in strategies}
+    name = (o.get("--scenario") or ["paper"])[0]
+    grid = o.get("--grid", [])
+    strategies = [g.split("=", 1)[1].split(",") for g in grid if g.startswith("strategy=")]
+    variants = [[*sets, f"strategy={st}"] for st in strategies[0]] if strategies else [sets]
+    return sorted({s for v in variants for s in _scenario_seeds(scn.load_scenario(name, v), seeds)})
 
 
 def float_target() -> str:
@@ -185,12 +331,15 @@ def _run_echoing(argv: list[str], log: Callable[[str], None]) -> tuple[int, str,
     return p.returncode, "".join(chunks), last
 
 
-def run_batch(batch: Batch, results_dir: Path, log: Callable[[str], None] = lambda m: print(m, file=sys.stderr)) -> Path:
+def run_batch(batch: Batch, results_dir: Path, log: Callable[[str], None] = lambda m: print(m, file=sys.stderr),
+              allow_dirty: bool = False) -> Path:
     """Run one batch's command and store ``results/<name>.json`` (+ its figure); returns the JSON path.
 
     The command's own progress goes to this stderr; a failing command is one line (its last stderr
-    line) and nothing is written for that batch.
+    line) and nothing is written for that batch. A dirty ``src/`` is refused before anything runs
+    (``code_version``).
     """
+    version = code_version(allow_dirty=allow_dirty)
     results_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"cpt-results-{batch.name}-") as tmp:
         out = Path(tmp) / "out"
@@ -205,7 +354,7 @@ def run_batch(batch: Batch, results_dir: Path, log: Callable[[str], None] = lamb
             raise CptError(f"results {batch.name}: `{batch.command}` exited {returncode}: {last}", 1)
         doc = {
             "name": batch.name, "what": batch.what, "command": batch.command, "kind": batch.kind,
-            "tuned_on": list(batch.tuned_on), "code_version": code_version(),
+            "tuned_on": batch.tuned_on, "code_version": version, "code_commit": _git(_repo(), "rev-parse", "HEAD"),
             "machine": {**machine(), "load_before": [round(x, 2) for x in load0],
                         "load_after": [round(x, 2) for x in load1]},
             "produced": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "wall_s": round(wall, 1),
@@ -234,10 +383,14 @@ def _n(x, spec=".2f") -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
 
 
+def _seed_list(seeds: list[int]) -> str:
+    return "`--seed " + "`, `--seed ".join(map(str, seeds)) + "`"
+
+
 def _seeds(doc: dict) -> str:
     s = doc["summary"]
     tuned = doc.get("tuned_on") or []
-    note = f"; tuned on `--seed {'`, `--seed '.join(map(str, tuned))}`" if tuned else ""
+    note = f"; tuned on {_seed_list(tuned)}" if tuned else ""
     return f"`--seed {s.get('seed')}`, {s['runs']} missions{note}"
 
 
@@ -248,7 +401,7 @@ def _load(doc: dict) -> str:
 
 
 def _prov(docs: list[dict]) -> str:
-    versions = sorted({d["code_version"] for d in docs})
+    versions = sorted({d["code_version"][:12] for d in docs})
     files = ", ".join(f"`results/{d['name']}.json`" for d in docs)
     return f"<sub>Generated by `cpt results` from {files} (code {', '.join(versions)}).</sub>"
 
@@ -342,20 +495,48 @@ def _obstacles(r: dict[str, dict]) -> str:
     return "\n".join(out + ["", _prov([d])])
 
 
+def _tuning_line(d: dict) -> str:
+    s = d["summary"]
+    best, bc = s["best"], s["best"]["summary"]
+    params = ", ".join(f"`{k.rsplit('.', 1)[-1]}` = {json.dumps(v) if isinstance(v, dict) else v}"
+                       for k, v in best["params"].items())
+    strategy = d["name"].removeprefix("tune_")
+    return (f"* **{strategy}**: `{d['command']}` — {s['cells_n']} cells x {s['runs']} = {s['missions']} missions on "
+            f"`--seed {s['seed']}` ({_load(d)}); best by `{s['objective']}`: {params} ({bc['success']} / "
+            f"{bc['runs']} successes, mean error {_n(bc['mean_error_m'])} m, T̄_D {_n(bc['mean_t_d_s'], '.0f')} s).")
+
+
+#: more measured reasons a peer loses, appended to the benchmark section: (the batches each reads,
+#: its renderer). The bayes half's model-vs-measured hit-rate table of infotaxis and the particle
+#: filter is registered here.
+WHY_TABLES: list[tuple[tuple[str, ...], Callable[[dict[str, dict]], str]]] = []
+
+
 def _benchmark(r: dict[str, dict]) -> str:
     from cpt_bringup.core.benchmark import markdown_table
 
-    docs = [r["benchmark_paper"], r["benchmark_others"]]
-    out = []
-    for d in docs:
+    tunes = [r[n] for n in TUNINGS]
+    docs = [r[n] for n in BENCHMARKS]
+    tuned = docs[0].get("tuned_on") or {}
+    named = ", ".join(f"{st} on {_seed_list(v)}" for st, v in tuned.items() if v) or "none"
+    out = [f"Tuning of the surge peers (`cpt results --only {','.join(TUNINGS)}`; batch seed {PEER_TUNING}, the "
+           "paper scenario, at most 2000 missions per strategy):", ""]
+    out += [_tuning_line(d) for d in tunes]
+    out += ["", f"Hold-out benchmark, `--seed {docs[0]['summary']['seed']}` (tuned: {named}; the paper's "
+            "strategy runs the paper's parameters, nothing tuned):", ""]
+    for i, d in enumerate(docs):
         s = d["summary"]
         missions = sum(c["runs"] for c in s["cells"])
         out += [f"`{d['command']}` (mission seeds `montecarlo.mission_seeds({s['seed']}, {s['runs']})`): "
                 f"{missions} missions, {s['wall_s']:.0f} s wall ({s['wall_s'] / 60:.1f} min) and "
                 f"{s['cpu_s']:.0f} CPU s on {s['workers']} workers, load {d['machine']['load_before'][0]:.1f} → "
                 f"{d['machine']['load_after'][0]:.1f}. Figure: `{d.get('figure')}`.", "",
-                markdown_table(s["cells"]).rstrip(), ""]
-    return "\n".join(out + [_prov(docs)])
+                markdown_table(s["cells"], sentences=i == 0).rstrip(), ""]
+    for needs, fn in WHY_TABLES:
+        if all(n in r for n in needs):
+            out += [fn(r).rstrip(), ""]
+    extra = [r[n] for needs, _ in WHY_TABLES for n in needs if n in r]
+    return "\n".join(out + [_prov(tunes + docs + extra)])
 
 
 def _sweep(r: dict[str, dict]) -> str:
@@ -390,7 +571,7 @@ SECTIONS: dict[str, tuple[tuple[str, ...], Callable[[dict[str, dict]], str]]] = 
     "robustness": (tuple(b.name for b in BATCHES if b.name.startswith("robust_")), _robustness),
     "plume_map": (("map_off_siz_t", "map_siz_t", "map_off_refined", "map_refined"), _plume_map),
     "obstacles": (("obstacles",), _obstacles),
-    "benchmark": (("benchmark_paper", "benchmark_others"), _benchmark),
+    "benchmark": ((*TUNINGS, *BENCHMARKS, *(n for needs, _ in WHY_TABLES for n in needs)), _benchmark),
     "sweep": (("sweep_eps_t_n_dec",), _sweep),
     "bench": (("bench",), _bench),
 }
