@@ -34,12 +34,19 @@ def test_each_results_file_says_what_produced_it_and_comes_from_its_batch():
 
 def test_tuned_methods_are_quoted_on_seeds_that_played_no_part_in_tuning():
     for b in R.BATCHES:
-        if b.tuned_on:
+        if b.tuning:
+            continue  # the tuning runs themselves (tune_<strategy>): quoted as tuning, not as headlines
+        on = b.tuned_on
+        seeds = {s for v in on.values() for s in v} if isinstance(on, dict) else set(on)
+        if seeds:
             s = RESULTS[b.name]["summary"]
-            assert s["seed"] not in b.tuned_on, f"{b.name}: its headline is on a tuning batch"
+            assert s["seed"] not in seeds, f"{b.name}: its headline is on a tuning batch"
     # refined's headline batches are both hold-outs, and the README names the tuning seeds beside them
     block = README.split("<!-- results: refined -->")[1].split("<!-- /results: refined -->")[0]
     assert "--seed 7" in block and "--seed 2026" in block and "--seed 11" in block and "--seed 5" in block
+    # the benchmark is on the hold-out seed, and names the peers' tuning seed beside it
+    block = README.split("<!-- results: benchmark -->")[1].split("<!-- /results: benchmark -->")[0]
+    assert "--seed 11" in block and "on `--seed 7`" in block
 
 
 def test_a_changed_result_changes_the_readme():

@@ -203,26 +203,41 @@ def code_version(repo: Path | None = None, allow_dirty: bool = False) -> str:
     return tree
 
 
-def tuning_seeds(text: str | None = None) -> dict[str, list[int]]:
-    """strategy -> the batch seeds its parameters were tuned on: every ``# tuned on seeds A, B
-    (results/tune_<strategy>.json): ...`` comment inside its ``behaviors.<strategy>`` block of
-    ``scenarios/paper.yaml`` (``text``: that file's text)."""
+def _paper_yaml() -> str:
     from importlib import resources
 
-    text = text if text is not None else (resources.files("cpt_bringup") / "scenarios" / "paper.yaml").read_text()
-    out: dict[str, set[int]] = {}
-    section, block = None, None
+    return (resources.files("cpt_bringup") / "scenarios" / "paper.yaml").read_text()
+
+
+def tuned_values(text: str | None = None) -> list[tuple[str, list[int], str]]:
+    """Every tuned value of ``scenarios/paper.yaml`` (``text``: that file's text): (its scenario key,
+    the seeds and the tuning file its ``# tuned on seeds A, B (results/<file>.json): reason``
+    comment names), in file order."""
+    text = text if text is not None else _paper_yaml()
+    out, stack = [], []  # stack: (indent, key) of the enclosing mappings
     for line in text.splitlines():
         body = line.split("#", 1)[0]
+        if not body.strip() or ":" not in body:
+            continue
         indent = len(line) - len(line.lstrip(" "))
-        if body.strip():
-            if indent == 0:
-                section, block = body.split(":", 1)[0].strip(), None
-            elif indent == 2 and section == "behaviors":
-                block = body.split(":", 1)[0].strip()
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        key = body.split(":", 1)[0].strip()
+        stack.append((indent, key))
         m = TUNED.search(line)
-        if m and section == "behaviors" and block is not None and indent > 2:
-            out.setdefault(block, set()).update(int(s) for s in m.group("seeds").split(","))
+        if m:
+            out.append((".".join(k for _, k in stack), [int(s) for s in m.group("seeds").split(",")], m.group("file")))
+    return out
+
+
+def tuning_seeds(text: str | None = None) -> dict[str, list[int]]:
+    """strategy -> the batch seeds its parameters were tuned on: the seeds of every tuned value
+    (``tuned_values``) inside its ``behaviors.<strategy>`` block."""
+    out: dict[str, set[int]] = {}
+    for key, seeds, _ in tuned_values(text):
+        parts = key.split(".")
+        if len(parts) > 2 and parts[0] == "behaviors":
+            out.setdefault(parts[1], set()).update(seeds)
     return {k: sorted(v) for k, v in out.items()}
 
 
