@@ -154,7 +154,8 @@ def test_the_tables_show_both_rules_and_say_why_each_peer_below_the_paper_loses(
     assert "arrived [95 % CI]" in text and "never arrived" in text and "median / 90th / 99th" in text
     why = text.split("Why a strategy below")[1]
     assert "| surge_spiral | 3 of 4 |" in why and "surge_cast |" not in why, "only the peers below the paper"
-    (sentence,) = bm.why_sentences([paper, peer, good])
+    sentence, fine = bm.why_sentences([paper, peer, good])
+    assert fine == "**surge_cast** (4 of 4 successes against the paper's 4) is not below the paper's strategy here."
     assert sentence.startswith("**surge_spiral** (1 of 4 successes against the paper's 4)")
     assert "3 of its 3 failures came within 10 m of the source" in sentence and "median of 24 LCDPs" in sentence
 

@@ -223,12 +223,19 @@ def markdown_table(summaries: list[dict], sentences: bool = True) -> str:
 
 
 def why_sentences(rows: list[dict]) -> list[str]:
-    """One sentence per strategy below the paper's on one scenario: its main loss cause, with the
-    numbers of the why table (nothing the table does not show)."""
+    """One sentence per peer on one scenario: for one below the paper's, its main loss cause with
+    the numbers of the why table (nothing the tables do not show); for another, that it is not below."""
     paper = next((s for s in rows if s["strategy"] == "paper"), None)
+    below = {s["strategy"] for s in _below(rows)}
     out = []
-    for s in _below(rows):
+    for s in rows:
+        if s["strategy"] == "paper":
+            continue
         c, n = s["causes"], s["runs"]
+        if s["strategy"] not in below:
+            out.append(f"**{s['strategy']}** ({s['success']} of {n} successes against the paper's "
+                       f"{paper['success']}) is not below the paper's strategy here.")
+            continue
         lost = n - s["success"]
         head = f"**{s['strategy']}** ({s['success']} of {n} successes"
         head += f" against the paper's {paper['success']})" if paper else ")"
