@@ -88,7 +88,9 @@ def test_a_grid_over_strategies_gives_each_cell_its_strategys_rule():
     # a grid over the peer's rule itself
     cells = sweep.build_cells("paper", ["strategy=surge_cast"],
                               [sweep.Axis("behaviors.surge_cast.declare", ({"eps_t": 8}, {"method": "refined"}))])
-    assert [_rule(c.scenario["declare"]) for c in cells] == [("siz_t", 8.0, 6), ("refined", 6.0, 6)]
+    own = load_scenario("paper")["behaviors"]["surge_cast"]["declare"]  # a mapping sets its keys in the block
+    assert [_rule(c.scenario["declare"]) for c in cells] == [(own["method"], 8.0, own["n_dec"]),
+                                                             ("refined", own["eps_t"], own["n_dec"])]
 
 
 def test_a_recorded_scenario_reloads_with_the_declarator_it_ran():

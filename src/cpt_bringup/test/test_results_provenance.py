@@ -71,3 +71,10 @@ def test_tuned_on_is_per_strategy_for_a_benchmark_and_adds_refineds_seeds_where_
     assert R.tuned_on(mc, text) == [7]
     assert R.tuned_on(R.by_name(["table1_siz_t"])[0], text) == []
     assert R.tuned_on(R.by_name(["refined_holdout_11"])[0], text) == [7, 2026]
+
+
+def test_a_tuning_run_does_not_count_the_values_it_chose_as_its_own_tuning():
+    text = ("behaviors:\n  surge_cast:\n    cast_step: 4.0  # tuned on seeds 7 (results/tune_surge_cast.json): best\n"
+            "  surge_spiral:\n    spiral_gap: 4.0  # tuned on seeds 99 (results/tune_surge_spiral.json): best\n")
+    (cast,) = R.by_name(["tune_surge_cast"])
+    assert R.tuned_on(cast, text) == [] and R.tuning_seeds(text, exclude="tune_surge_cast") == {"surge_spiral": [99]}

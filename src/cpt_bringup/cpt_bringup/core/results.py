@@ -230,11 +230,14 @@ def tuned_values(text: str | None = None) -> list[tuple[str, list[int], str]]:
     return out
 
 
-def tuning_seeds(text: str | None = None) -> dict[str, list[int]]:
+def tuning_seeds(text: str | None = None, exclude: str | None = None) -> dict[str, list[int]]:
     """strategy -> the batch seeds its parameters were tuned on: the seeds of every tuned value
-    (``tuned_values``) inside its ``behaviors.<strategy>`` block."""
+    (``tuned_values``) inside its ``behaviors.<strategy>`` block, but those of the tuning file
+    ``exclude`` (a tuning run's own result is not a tuning it ran with)."""
     out: dict[str, set[int]] = {}
-    for key, seeds, _ in tuned_values(text):
+    for key, seeds, file in tuned_values(text):
+        if file == exclude:
+            continue
         parts = key.split(".")
         if len(parts) > 2 and parts[0] == "behaviors":
             out.setdefault(parts[1], set()).update(seeds)
@@ -258,24 +261,26 @@ def _options(argv: tuple[str, ...]) -> dict[str, list[str]]:
     return out
 
 
-def _scenario_seeds(scenario: dict, seeds: dict[str, list[int]]) -> list[int]:
+def _scenario_seeds(scenario: dict, seeds: dict[str, list[int]], declarator: bool = True) -> list[int]:
     from cpt_bringup.core.layers import declare_method
 
     out = set(seeds.get(scenario["strategy"], ()))
-    if declare_method(scenario) == "refined":
+    if declarator and declare_method(scenario) == "refined":
         out |= set(REFINED_TUNING)
     return sorted(out)
 
 
 def tuned_on(batch: Batch, yaml_text: str | None = None) -> list[int] | dict[str, list[int]]:
     """The seeds the batch's strategies were tuned on, as its scenarios load now: a benchmark per
-    strategy, another batch for its one strategy (the union over a grid of strategies)."""
+    strategy, another batch for its one strategy (the union over a grid of strategies). A tuning
+    run (``tune_<strategy>``) counts only the tuned values it ran with, not those it chose nor the
+    declarators its grid tries."""
     from cpt_bringup.core import scenario as scn
     from cpt_bringup.core.layers import STRATEGIES
 
     if batch.kind == "bench":
         return []
-    seeds = tuning_seeds(yaml_text)
+    seeds = tuning_seeds(yaml_text, exclude=batch.name if batch.tuning else None)
     o = _options(batch.argv)
     sets = o.get("--set", [])
     if batch.kind == "benchmark":
@@ -286,7 +291,8 @@ def tuned_on(batch: Batch, yaml_text: str | None = None) -> list[int] | dict[str
     grid = o.get("--grid", [])
     strategies = [g.split("=", 1)[1].split(",") for g in grid if g.startswith("strategy=")]
     variants = [[*sets, f"strategy={st}"] for st in strategies[0]] if strategies else [sets]
-    return sorted({s for v in variants for s in _scenario_seeds(scn.load_scenario(name, v), seeds)})
+    # a tuning run's grid picks the declarator its cells try: only values it did not choose count
+    return sorted({s for v in variants for s in _scenario_seeds(scn.load_scenario(name, v), seeds, not batch.tuning)})
 
 
 def float_target() -> str:

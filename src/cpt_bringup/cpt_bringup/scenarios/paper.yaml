@@ -119,15 +119,15 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     max_duration: 60.0    # chosen: the cast is abandoned after 60 s, as the cloverleaf
     flow_tau: 2.0         # chosen: as find_plume
     accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its waypoint's line (as the cloverleaf's 1 m waypoint radius)
-    cast_step: 2.0        # chosen: m, GSL's step (first cast s across, then 2s back twice): about the plume's half-width 5 m down-flow of the source
+    cast_step: 4.0        # tuned on seeds 7 (results/tune_surge_cast.json): m, GSL's step (first cast s across, then 2s back twice), the better of 2 and 4 m (48 vs 39 of 62; GSL sets its step per environment)
     explore_step: 1.0     # chosen: m, GSL's exploration draws random goals within +-0.5 m of the robot; scaled as the step (GSL 1 m -> 2 m)
     explore_speed: 0.5    # chosen: m/s, GSL's robot walks its 0.5 m goals with 2 s stops (~0.2 m/s); at 0.5 m/s the vehicle turns within 0.5 m and walks the goals
-    explore_duration: 120.0  # chosen: s of GSL's random-walk exploration after the casts (GSL: forever), then Find-Plume: four ~31 s meander periods for the plume to come back
+    explore_duration: 0.0 # tuned on seeds 7 (results/tune_surge_cast.json): s of GSL's random-walk exploration after the casts (GSL: forever), then Find-Plume: none beats 120 s (48 vs 27 of 62): the plume lost up-flow of the source does not come back there
     seed: 0               # chosen: the exploration's own generator seed, the same in runner and node
     declare:              # surge-cast's own declaration rule (its LCDPs -> Declare-Source); any declare.* given by a file or --set replaces it
-      method: siz_t       # chosen: the paper's declarator
-      eps_t: 6.0          # chosen: m, the paper's
-      n_dec: 6            # chosen: the paper's
+      method: siz_t       # tuned on seeds 7 (results/tune_surge_cast.json): SIZ_T beats refined on its few LCDPs (48 vs 22 of 62)
+      eps_t: 8.0          # tuned on seeds 7 (results/tune_surge_cast.json): m, best of 6-12 m (the paper's 6 m / 6 LCDPs: 1 of 62; 7 of 62 spurious at 8 m / 3)
+      n_dec: 3            # tuned on seeds 7 (results/tune_surge_cast.json): the cast's LCDPs near the source are few: three within 8 m
   surge_spiral:           # peer: surge up-flow, GSL's square spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge; GSL surge_spiral); LCDPs -> Declare-Source
     surge_speed: 2.0      # chosen: as tracing
     search_speed: 2.0     # chosen: as the cloverleaf
@@ -136,15 +136,15 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     accept_radius: 1.0    # chosen: m, as surge_cast
     spiral_step: 4.0      # chosen: m, GSL's initSpiralStep (the first leg): the turn diameter at 2 m/s, the shortest leg the vehicle flies as a leg
     spiral_gap: 4.0       # chosen: m, GSL's spiralStep_increment (turns this far apart): twice the plume's width near the source
-    spiral_max_radius: 12.0  # chosen: m, the spiral ends within 12 m of the loss point (~1 min of legs at 2 m/s, as the cloverleaf); GSL's is unbounded
+    spiral_max_radius: 24.0  # tuned on seeds 7 (results/tune_surge_spiral.json): m, the spiral ends within 24 m of the loss point (GSL's is unbounded): better than 12 m (124 vs 104 of 125 with refined)
     explore_step: 1.0     # chosen: m, as surge_cast (unused while explore_duration is 0)
     explore_speed: 0.5    # chosen: m/s, as surge_cast
     explore_duration: 0.0 # chosen: no exploration after the spiral: GSL's spiral is unbounded and explores only when obstacles block it, so cpt hands back to Find-Plume
     seed: 0               # chosen: as surge_cast
     declare:              # surge-spiral's own declaration rule; any declare.* given by a file or --set replaces it
-      method: siz_t       # chosen: the paper's declarator
-      eps_t: 6.0          # chosen: m, the paper's
-      n_dec: 6            # chosen: the paper's
+      method: refined     # tuned on seeds 7 (results/tune_surge_spiral.json): refined declares 124 of 125, 1 spurious (SIZ_T at 10 m / 6: 122, 3 spurious; the paper's 6 m / 6: 3)
+      eps_t: 6.0          # tuned on seeds 7 (results/tune_surge_spiral.json): m, refined's zone (refined_eps null = eps_t), as refined was tuned
+      n_dec: 6            # tuned on seeds 7 (results/tune_surge_spiral.json): unused by refined (its window is refined_n_dec)
   infotaxis:              # peer: Vergassola, Villermaux & Shraiman 2007 (Nature 445); declares itself, then goes home
     cell: 2.5             # chosen: m, posterior grid 40 x 40 (the plume map's), finer than the model's ~3 m width scale
     step: 2.0             # ref: one move to a neighbouring point per observation (Vergassola), 2 m = one 1.2 Hz sample at 2 m/s

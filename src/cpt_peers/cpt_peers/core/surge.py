@@ -123,8 +123,8 @@ class SurgeParams:
         2 s stops (~0.2 m/s); at 0.5 m/s the vehicle turns within 0.5 m (1 rad/s), so it walks the
         goals instead of circling them.
     explore_duration : s of exploration after the manoeuvre before the layer hands back to
-        Find-Plume; 0 = none. Default 120.0: four large-meander periods (~31 s) for the plume to
-        come back.
+        Find-Plume; 0 = none. Default 120.0 (four large-meander periods, ~31 s, for the plume to
+        come back); each peer sets its own.
     seed : the exploration's own generator seed (its random goals), the same in runner and node.
         Default 0.
     """

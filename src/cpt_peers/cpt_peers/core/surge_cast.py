@@ -41,11 +41,12 @@ CAST_OFFSETS = (1.0, -1.0, -3.0)
 
 @dataclass(frozen=True)
 class SurgeCastDeclare(DeclareRule):
-    """Surge-cast's own declaration rule (``behaviors.surge_cast.declare``; see ``DeclareRule``)."""
+    """Surge-cast's own declaration rule (``behaviors.surge_cast.declare``; see ``DeclareRule``).
+    Defaults from its tuning (``tune_surge_cast``, seed 7): SIZ_T, ε_T = 8 m, N_dec = 3."""
 
     method: str = declare_field("method", "siz_t")
-    eps_t: float = declare_field("eps_t", 6.0)
-    n_dec: int = declare_field("n_dec", 6)
+    eps_t: float = declare_field("eps_t", 8.0)
+    n_dec: int = declare_field("n_dec", 3)
 
 
 @dataclass(frozen=True)
@@ -55,11 +56,14 @@ class SurgeCastParams(SurgeParams):
     Attributes
     ----------
     cast_step : s, m, GSL's ``step``: the first cast goes s across the flow, the next two 2s back
-        across. Default 2.0: about the plume's half-width 5 m down-flow of the source (GSL sets its
-        step per environment, 0.5–0.8 m in its own experiments).
+        across. Default 4.0, from the tuning (GSL sets its step per environment, 0.5–0.8 m in its
+        own experiments).
+    explore_duration : as the surge's; default 0.0, from the tuning: the plume lost up-flow of the
+        source does not come back to a random walk there, Find-Plume's sweep finds it sooner.
     """
 
-    cast_step: float = spec(2.0, lo=0.0, strict=True, hi=1000.0, unit="m")
+    cast_step: float = spec(4.0, lo=0.0, strict=True, hi=1000.0, unit="m")
+    explore_duration: float = spec(0.0, lo=0.0, hi=1e6, unit="s")
 
 
 class SurgeCast(Surge):

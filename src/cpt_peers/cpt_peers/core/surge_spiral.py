@@ -41,9 +41,10 @@ NAME = "surge_spiral"
 
 @dataclass(frozen=True)
 class SurgeSpiralDeclare(DeclareRule):
-    """Surge-spiral's own declaration rule (``behaviors.surge_spiral.declare``; see ``DeclareRule``)."""
+    """Surge-spiral's own declaration rule (``behaviors.surge_spiral.declare``; see ``DeclareRule``).
+    Defaults from its tuning (``tune_surge_spiral``, seed 7): refined."""
 
-    method: str = declare_field("method", "siz_t")
+    method: str = declare_field("method", "refined")
     eps_t: float = declare_field("eps_t", 6.0)
     n_dec: int = declare_field("n_dec", 6)
 
@@ -59,8 +60,7 @@ class SurgeSpiralParams(SurgeParams):
     spiral_gap : d, m, GSL's ``spiralStep_increment``: every second leg is this much longer, so
         successive turns are d apart. Default 4.0: twice the plume's width near the source.
     spiral_max_radius : m, the spiral ends before its first waypoint farther than this from where
-        contact was lost. Default 12.0: about a minute of legs at 2 m/s, as Reacquire-Plume's 60 s
-        cloverleaf.
+        contact was lost. Default 24.0, from the tuning (12 m did worse).
     max_duration : as the surge's; default 180.0: only a spiral held up (an obstacle) is cut short,
         GSL's spiral has no time limit and cpt's ends at ``spiral_max_radius``.
     explore_duration : as the surge's; default 0.0: GSL's spiral is unbounded and explores only
@@ -69,7 +69,7 @@ class SurgeSpiralParams(SurgeParams):
 
     spiral_step: float = spec(4.0, lo=0.1, hi=1000.0, unit="m")
     spiral_gap: float = spec(4.0, lo=0.1, hi=1000.0, unit="m")  # >= 0.1 m: at most ~4 x 10^4 legs
-    spiral_max_radius: float = spec(12.0, lo=0.0, strict=True, hi=1000.0, unit="m")
+    spiral_max_radius: float = spec(24.0, lo=0.0, strict=True, hi=1000.0, unit="m")
     max_duration: float = spec(180.0, lo=0.0, strict=True, hi=1e6, unit="s")
     explore_duration: float = spec(0.0, lo=0.0, hi=1e6, unit="s")
 
