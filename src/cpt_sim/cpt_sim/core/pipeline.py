@@ -130,8 +130,7 @@ class SimMission:
         self.lcdp_emitted: list[float] = []
         self._lcdp_near: list[bool] = []  # per LCDP: within success_radius of the true source
         self._t_hit: float | None = None  # the last detection (contact_threshold), ROS time
-        self._ticks_searching = 0  # ticks sensed before (and at) the declaration
-        self._ticks_no_contact = 0  # ... of which no detection within contact_hold_s
+        self._no_contact: list[bool] = []  # per sensed tick (as _track_ns): no detection within contact_hold_s
         self.aborted: str | None = None
         # control ticks per behavior in control (the arbiter's choice), e.g. Avoid-Obstacle's share
         self.active_ticks: dict[str, int] = {}
@@ -161,10 +160,7 @@ class SimMission:
         readings = self.world.readings()
         if readings.concentration > self.p.contact_threshold:
             self._t_hit = t
-        if self.scorer.declaration is None and t - self.t0 <= self.p.t_max:
-            self._ticks_searching += 1
-            if self._t_hit is None or t - self._t_hit > self.p.contact_hold_s:
-                self._ticks_no_contact += 1
+        self._no_contact.append(self._t_hit is None or t - self._t_hit > self.p.contact_hold_s)
         picture = None
         if self.camera.check(t, truth.x, truth.y, self.scorer.declaration):
             picture = take_picture(self.world, self.camera.p, self.p.seed)
@@ -252,9 +248,12 @@ class SimMission:
         counted = [limit is None or to_ns(e) <= limit for e in self.lcdp_emitted]
         out = self.scorer.result(sum(counted), self.p.seed)
         out["lcdp_near"] = sum(c and near for c, near in zip(counted, self._lcdp_near, strict=True))
-        # time out of the plume: no detection within contact_hold_s, before the declaration (or T_max)
-        out["t_no_contact_s"] = self._ticks_no_contact * self.period
-        out["t_search_s"] = self._ticks_searching * self.period
+        # time out of the plume: the ticks up to the declaration (or T_max) with no detection within
+        # contact_hold_s; by the ticks' stamps, so it does not depend on when the declaration landed
+        end = min(limit, to_ns(self.t0 + self.p.t_max)) if limit is not None else to_ns(self.t0 + self.p.t_max)
+        n = bisect.bisect_right(self._track_ns, end)
+        out["t_no_contact_s"] = sum(self._no_contact[:n]) * self.period
+        out["t_search_s"] = n * self.period
         # the search path (GSL's search distance): the true track up to the declaration, or the whole
         # track if nothing was declared; the stamp lookup makes it independent of when a report lands
         last = from_ns(self._track_ns[-1]) if self._track_ns else self.t0
