@@ -25,8 +25,8 @@ from cpt_declare.core.methods import DeclareParams
 from cpt_peers.core.encounter import EncounterParams
 from cpt_peers.core.infotaxis import InfotaxisParams
 from cpt_peers.core.particle_filter import ParticleFilterParams
-from cpt_peers.core.surge_cast import SurgeCastParams
-from cpt_peers.core.surge_spiral import SurgeSpiralParams
+from cpt_peers.core.surge_cast import SurgeCastDeclare, SurgeCastParams
+from cpt_peers.core.surge_spiral import SurgeSpiralDeclare, SurgeSpiralParams
 from cpt_ros.fields import FieldSpec, field_spec
 from cpt_ros.types import SCENARIO_SENSOR, IoParams
 from cpt_sim.core.obstacles import Obstacles, SonarParams, parse_obstacles
@@ -49,7 +49,9 @@ SECTIONS: dict[str, tuple[type, ...]] = {
     "behaviors.declare_source.": (DeclareSourceLayerParams,),
     "behaviors.geofence.": (GeofenceParams,),
     "behaviors.surge_cast.": (SurgeCastParams,),
+    "behaviors.surge_cast.declare.": (SurgeCastDeclare,),
     "behaviors.surge_spiral.": (SurgeSpiralParams,),
+    "behaviors.surge_spiral.declare.": (SurgeSpiralDeclare,),
     "behaviors.infotaxis.": (InfotaxisParams, EncounterParams),
     "behaviors.particle_filter.": (ParticleFilterParams, EncounterParams),
     "declare.": (DeclareParams,),
@@ -93,12 +95,13 @@ KEYS: dict[str, tuple[tuple[type, str], ...]] = {
     **dict(_SENSORS),
     **dict(_RATES),
     **_IO,
-    "behaviors.threshold": ((DetectionParams, "threshold"),),
-    "behaviors.lambda_s": ((DetectionParams, "lambda_s"),),
+    "behaviors.threshold": ((DetectionParams, "threshold"), (SimParams, "contact_threshold")),
+    "behaviors.lambda_s": ((DetectionParams, "lambda_s"), (SimParams, "contact_hold_s")),
     "behaviors.reacquire_plume.max_duration": ((ReacquirePlumeParams, "max_duration"),
                                                (PlumeMapBehaviorParams, "reacquire_max_duration")),
     "mission.control_period": ((SimParams, "control_period"), (IoParams, "control_period")),
     "mission.success_radius": ((ScoringParams, "success_radius"),),
+    "mission.arrival_radius": ((ScoringParams, "arrival_radius"), (SimParams, "arrival_radius")),
     "mission.home_radius": ((DeclareSourceLayerParams, "home_radius"),),
     "mission.visit_declared": ((DeclareSourceLayerParams, "visit_declared"), (CameraTriggerParams, "enabled")),
 }
@@ -282,7 +285,21 @@ def particle_filter_params(s: dict) -> ParticleFilterParams:
                  sample_period=_sample_period(s), home=home_params(s), **_area(s))
 
 
+#: strategy -> the dataclass of its own declaration rule (scenario block ``behaviors.<strategy>.declare``):
+#: the peers whose LCDPs the Declare-Source layer declares from
+DECLARE_RULES = {"surge_cast": SurgeCastDeclare, "surge_spiral": SurgeSpiralDeclare}
+
+
+def declare_rules(s: dict) -> dict:
+    """Each peer's own declaration rule as the scenario gives it (``behaviors.<peer>.declare``); the
+    scenario loader has already put the scenario's strategy's rule into ``declare`` (or not, when
+    ``declare.*`` is given: ``scenario.resolve_declare``)."""
+    return {name: _fill(cls, s["behaviors"][name]["declare"]) for name, cls in DECLARE_RULES.items()}
+
+
 def declare_params(s: dict) -> DeclareParams:
+    """The declarator of this scenario: ``declare.*`` (resolved by the loader: the strategy's own rule
+    unless the file or ``--set`` gives ``declare.*``)."""
     return _fill(DeclareParams, s["declare"])
 
 
@@ -290,7 +307,9 @@ def sim_params(s: dict, seed: int) -> SimParams:
     """The world side of a mission (``cpt_sim.core.pipeline``): the runner's and the simulator node's."""
     m = s["mission"]
     return SimParams(world=world_params(s), seed=int(seed), control_period=float(m["control_period"]),
-                     success_radius=float(m["success_radius"]), t_max=float(s["t_max"]), camera=camera_params(s),
+                     success_radius=float(m["success_radius"]), t_max=float(s["t_max"]),
+                     arrival_radius=float(m["arrival_radius"]), contact_threshold=float(s["behaviors"]["threshold"]),
+                     contact_hold_s=float(s["behaviors"]["lambda_s"]), camera=camera_params(s),
                      sonar=sonar_params(s), obstacles=obstacles(s))
 
 
@@ -298,7 +317,8 @@ def scoring_params(s: dict) -> ScoringParams:
     """How the mission is scored, as ``SimMission`` builds it from ``sim_params`` (T_hard = 2 T_max)."""
     t_max = float(s["t_max"])
     return ScoringParams(source=_pair(s["source"]), success_radius=s["mission"]["success_radius"], t_max=t_max,
-                         t_hard=2.0 * t_max, flow_mean=_pair(s["flow"]["mean"]))
+                         t_hard=2.0 * t_max, flow_mean=_pair(s["flow"]["mean"]),
+                         arrival_radius=s["mission"]["arrival_radius"])
 
 
 def build_all(s: dict) -> dict:
@@ -309,6 +329,7 @@ def build_all(s: dict) -> dict:
     from cpt_bringup.core.layers import LAYERS  # the registry imports this module
 
     return {"world": world_params(s), **{la.name: la.params(s) for la in LAYERS}, "declare": declare_params(s),
+            "declare_rules": declare_rules(s),
             "io": io_params(s),
             "scoring": scoring_params(s), "camera": camera_params(s), "sonar": sonar_params(s),
             "sim": sim_params(s, SimParams().seed)}

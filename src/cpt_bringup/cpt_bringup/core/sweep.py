@@ -39,7 +39,7 @@ from cpt_bringup.core import scenario as scn
 from cpt_bringup.errors import CptError
 from cpt_bringup.files import NotAFile, open_regular
 
-FORMAT = 2  # 2: the active_ticks column
+FORMAT = 3  # 2: the active_ticks column; 3: the references' rule and the loss measures (t_arrive_s ...)
 STORE_FIELDS = ["cell", *mc.CSV_FIELDS]
 # A task's missions: up to 50 while much is left, so Dask's cost per task (~5 ms measured with 2
 # workers) is ~0.03 % of a task (50 x ~0.3 s); fewer towards the end so the workers finish
@@ -51,7 +51,7 @@ DEFAULT_OBJECTIVE = "max:success_rate,min:mean_error_m,min:mean_t_d_s"
 RANKABLE = ("success_rate", "success", "spurious", "over_time", "mean_error_m", "mean_dx_m", "mean_dy_m",
             "mean_downflow_m", "within_2m", "within_2_5m", "within_5_10m", "mean_t_d_s", "mean_t_mission_s",
             "mean_error_declared_m", "collisions", "verified")
-_INT_FIELDS = {"cell", "index", "seed", "lcdp_count", "collisions"}
+_INT_FIELDS = {"cell", "index", "seed", "lcdp_count", "collisions", "lcdp_near"}
 _STR_FIELDS = {"outcome"}
 _TICKS_FIELDS = {"active_ticks"}
 _BOOL_FIELDS = {"verified"}
@@ -151,6 +151,14 @@ def _set_text(key: str, value: Any) -> str:
     return f"{key}={json.dumps(value)}"
 
 
+def _declare_axes(keys: list[str]) -> frozenset[str]:
+    """The ``declare.*`` keys a grid gives (a ``declare`` block axis gives all of them)."""
+    out = {k.split(".", 1)[1] for k in keys if k.startswith("declare.")}
+    if "declare" in keys:
+        out |= set(scn.load_scenario("paper")["declare"])
+    return frozenset(out)
+
+
 def build_cells(scenario: str, sets: list[str], axes: list[Axis]) -> list[Cell]:
     """Every grid cell's scenario, validated before any mission runs (the scenario's one-line errors).
 
@@ -179,13 +187,12 @@ def build_cells(scenario: str, sets: list[str], axes: list[Axis]) -> list[Cell]:
             except scn.ScenarioError as exc:
                 raise CptError(f"--grid {a.key}={_fmt_value(v)}: {exc}") from None
             try:
-                vals.append(scn.get(one, a.key))
+                vals.append(scn.get(one, a.key))  # a block's value: the block with the mapping's keys set
             except (KeyError, TypeError):
                 raise CptError(f"--grid {a.key}: not a single scenario value; give a leaf key") from None
-            if isinstance(vals[-1], dict):
-                raise CptError(f"--grid {a.key}: is a block of keys; give a leaf key such as "
-                               f"{a.key}.{next(iter(vals[-1]))}")
         coerced.append(vals)
+    # the declarator of each cell: the cell's strategy's own rule unless declare.* is given (the loader's rule)
+    given = scn.declare_given(scenario, sets) | _declare_axes(keys)
     cells = []
     for i, combo in enumerate(itertools.product(*[range(len(a.values)) for a in axes])):
         s = copy.deepcopy(base)
@@ -195,6 +202,7 @@ def build_cells(scenario: str, sets: list[str], axes: list[Axis]) -> list[Cell]:
             for h in head:
                 node = node[h]
             node[last] = copy.deepcopy(vals[j])
+        scn.resolve_declare(s, given)
         params = {a.key: a.values[j] for a, j in zip(axes, combo, strict=True)}
         if len(axes) > 1:
             try:

@@ -113,24 +113,38 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     soft_memory: 300.0    # chosen: s a disc is kept; a guess from one stuck point must not wall off water the plume leads into for the whole mission
     max_soft: 16          # chosen: discs kept at most (oldest dropped)
     track_memory: 60.0    # chosen: s of own track kept to find the way back out
-  surge_cast:             # peer: surge up-flow, cast across with growing width (Kennedy & Marsh 1974; Li, Farrell & Carde 2001); LCDPs -> Declare-Source
+  surge_cast:             # peer: surge up-flow, GSL's three casts across the flow when lost (Kennedy & Marsh 1974; MAPIRlab GasSourceLocalization surge_cast); LCDPs -> Declare-Source
     surge_speed: 2.0      # chosen: as tracing (maintain_plume.speed)
     search_speed: 2.0     # chosen: as the cloverleaf (reacquire_plume.speed)
     max_duration: 60.0    # chosen: the cast is abandoned after 60 s, as the cloverleaf
     flow_tau: 2.0         # chosen: as find_plume
-    cast_width: 2.0       # chosen: m, half-width of the first leg, about the plume's half-width 5 m down-flow of the source
-    cast_growth: 2.0      # chosen: m, each leg 2 m wider than the last (the moth's casts of increasing amplitude)
-    cast_max_width: 12.0  # chosen: m, widest leg: six legs, ~40 s at 2 m/s, within the cloverleaf's 60 s
-    cast_drift: 1.0       # chosen: m down-flow per leg: a lost moth drifts downwind; back over the last hit after 4 legs
-    accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its half-width (as the cloverleaf's 1 m waypoint radius)
-  surge_spiral:           # peer: surge up-flow, Archimedean spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge); LCDPs -> Declare-Source
+    accept_radius: 1.0    # chosen: m, a leg ends 1 m short of its waypoint's line (as the cloverleaf's 1 m waypoint radius)
+    cast_step: 4.0        # tuned on seeds 7 (results/tune_surge_cast.json): m, GSL's step (first cast s across, then 2s back twice), the better of 2 and 4 m (48 vs 39 of 62; GSL sets its step per environment)
+    explore_step: 1.0     # chosen: m, GSL's exploration draws random goals within +-0.5 m of the robot; scaled as the step (GSL 1 m -> 2 m)
+    explore_speed: 0.5    # chosen: m/s, GSL's robot walks its 0.5 m goals with 2 s stops (~0.2 m/s); at 0.5 m/s the vehicle turns within 0.5 m and walks the goals
+    explore_duration: 0.0 # tuned on seeds 7 (results/tune_surge_cast.json): s of GSL's random-walk exploration after the casts (GSL: forever), then Find-Plume: none beats 120 s (48 vs 27 of 62): the plume lost up-flow of the source does not come back there
+    seed: 0               # chosen: the exploration's own generator seed, the same in runner and node
+    declare:              # surge-cast's own declaration rule (its LCDPs -> Declare-Source); any declare.* given by a file or --set replaces it
+      method: siz_t       # tuned on seeds 7 (results/tune_surge_cast.json): SIZ_T beats refined on its few LCDPs (48 vs 22 of 62)
+      eps_t: 8.0          # tuned on seeds 7 (results/tune_surge_cast.json): m, best of 6-12 m (the paper's 6 m / 6 LCDPs: 1 of 62; 7 of 62 spurious at 8 m / 3)
+      n_dec: 3            # tuned on seeds 7 (results/tune_surge_cast.json): the cast's LCDPs near the source are few: three within 8 m
+  surge_spiral:           # peer: surge up-flow, GSL's square spiral when lost (Hayes, Martinoli & Goodman 2002 spiral-surge; GSL surge_spiral); LCDPs -> Declare-Source
     surge_speed: 2.0      # chosen: as tracing
     search_speed: 2.0     # chosen: as the cloverleaf
-    max_duration: 60.0    # chosen: as the cloverleaf
+    max_duration: 180.0   # chosen: s, only a spiral held up (an obstacle) is cut short: GSL's spiral has no time limit, cpt's ends at spiral_max_radius (a 24 m one takes ~90 s)
     flow_tau: 2.0         # chosen: as find_plume
-    spiral_gap: 4.0       # chosen: m between turns, twice the plume's width near the source, about the turn diameter at 2 m/s
-    spiral_max_radius: 12.0  # chosen: m, three turns, ~57 s of path at 2 m/s, as long as the cloverleaf
-    lookahead: 2.0        # chosen: m, pursuit distance along the spiral (the turn radius at 2 m/s)
+    accept_radius: 1.0    # chosen: m, as surge_cast
+    spiral_step: 4.0      # chosen: m, GSL's initSpiralStep (the first leg): the turn diameter at 2 m/s, the shortest leg the vehicle flies as a leg
+    spiral_gap: 4.0       # chosen: m, GSL's spiralStep_increment (turns this far apart): twice the plume's width near the source
+    spiral_max_radius: 24.0  # tuned on seeds 7 (results/tune_surge_spiral.json): m, the spiral ends within 24 m of the loss point (GSL's is unbounded): better than 12 m (124 vs 104 of 125 with refined)
+    explore_step: 1.0     # chosen: m, as surge_cast (unused while explore_duration is 0)
+    explore_speed: 0.5    # chosen: m/s, as surge_cast
+    explore_duration: 0.0 # chosen: no exploration after the spiral: GSL's spiral is unbounded and explores only when obstacles block it, so cpt hands back to Find-Plume
+    seed: 0               # chosen: as surge_cast
+    declare:              # surge-spiral's own declaration rule; any declare.* given by a file or --set replaces it
+      method: refined     # tuned on seeds 7 (results/tune_surge_spiral.json): refined declares 124 of 125, 1 spurious (SIZ_T at 10 m / 6: 122, 3 spurious; the paper's 6 m / 6: 3)
+      eps_t: 6.0          # tuned on seeds 7 (results/tune_surge_spiral.json): m, refined's zone (refined_eps null = eps_t), as refined was tuned
+      n_dec: 6            # tuned on seeds 7 (results/tune_surge_spiral.json): unused by refined (its window is refined_n_dec)
   infotaxis:              # peer: Vergassola, Villermaux & Shraiman 2007 (Nature 445); declares itself, then goes home
     cell: 2.5             # chosen: m, posterior grid 40 x 40 (the plume map's), finer than the model's ~3 m width scale
     step: 2.0             # ref: one move to a neighbouring point per observation (Vergassola), 2 m = one 1.2 Hz sample at 2 m/s
@@ -201,6 +215,7 @@ declare:
 mission:
   control_period: 0.1   # chosen: behaviors and arbiter run at 10 Hz, the sensor rate
   success_radius: 10.0  # paper: success = declared within 10 m of the true source; also the T_D start radius
+  arrival_radius: 2.0   # chosen: the references' rule (GSL distance_found, OTTO's source cell): the vehicle came within 2 m of the source by T_max (t_arrive_s), about the camera's footprint
   home_radius: 2.0      # chosen: mission complete within 2 m of home, m
   command_timeout: 0.5  # chosen: s of ROS time a layer's command counts at the arbiter (5 control periods; 1 m at 2 m/s); a vehicle simulator's clock at R x real time multiplies the nodes' scheduling jitter by R: raise it with R
   visit_declared: false # paper: the vehicle returns home directly after declaring; true: visit the declared point and verify it with the camera (Sec. V)
