@@ -131,35 +131,58 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     spiral_gap: 4.0       # chosen: m between turns, twice the plume's width near the source, about the turn diameter at 2 m/s
     spiral_max_radius: 12.0  # chosen: m, three turns, ~57 s of path at 2 m/s, as long as the cloverleaf
     lookahead: 2.0        # chosen: m, pursuit distance along the spiral (the turn radius at 2 m/s)
-  infotaxis:              # peer: Vergassola, Villermaux & Shraiman 2007 (Nature 445); declares itself, then goes home
-    cell: 2.5             # chosen: m, posterior grid 40 x 40 (the plume map's), finer than the model's ~3 m width scale
+  infotaxis:              # peer: Vergassola, Villermaux & Shraiman 2007 (Nature 445), as OTTO implements it; declares itself, then goes home
+    cell: 2.5             # chosen: m, posterior grid 40 x 40 (the plume map's); the model convolves the cell's own spread in
     step: 2.0             # ref: one move to a neighbouring point per observation (Vergassola), 2 m = one 1.2 Hz sample at 2 m/s
+    moves: 8              # chosen: headings of the candidate moves, the axes and diagonals (OTTO's grid: the 4 axes; a vehicle can take any heading); no "stay" (neither reference has it)
     margin: 2.0           # chosen: m, candidates this close to the area's edge are not taken
+    find_probability: 1.0 # ref: OTTO's and Vergassola's searcher would find a source in its own cell: each sample rules that cell out
     speed: 2.0            # chosen: as tracing
     flow_tau: 30.0        # chosen: s, the model's mean flow: low-pass over about one large-meander period (~31 s)
-    declare_mass: 0.8     # chosen: declare when 80 % of the posterior lies within declare_radius of its most likely cell (32 missions, batch seed 99: 0.6 -> 11, 0.8 -> 15 successes)
-    declare_radius: 3.0   # chosen: m, the most likely cell and its 4 neighbours
-    declare_samples: 20   # chosen: ...for 20 samples in a row (~18 s, half a meander period) with the vehicle there: a burst of hits far down-flow peaks the posterior only briefly
-    rate: 0.586           # ref+fit: Vergassola's emission rate R (1/s), maximum-likelihood fit to this plume's 1.2 Hz hit map with a = 1 m (scripts/peer_encounter_fit.py)
-    diffusivity: 3.13     # ref+fit: Vergassola's D (m^2/s), same fit (width scale lambda = 2D/V = 3.1 m at 2 m/s)
+    declare_std: 2.0      # chosen: m, declare when the posterior's spread sqrt(sum P |r - mean|^2) is at most 2 m (GrGSL's variance rule), well inside the 10 m success radius
+    declare_samples: 5    # chosen: ...for 5 samples in a row (~4 s), so one burst of hits does not declare
+    model: calibrated     # chosen: the simulator's measured hit map (scripts/peer_encounter_fit.py); vergassola = the parametric encounter rate
+    hit_along: &hit_along [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 75.0]  # chosen: m down-flow of the source, the calibrated profiles' knots (dense where the ribbon narrows)
+    hit_peak: &hit_peak [0.7793, 0.6899, 0.5214, 0.4372, 0.3802, 0.3145, 0.2603, 0.229, 0.2082, 0.1804, 0.1626, 0.1429, 0.1321, 0.1193, 0.1142]  # calibrated on seeds 7 (scripts/peer_encounter_fit.py: 20 missions' plumes x 600 samples): P(hit) on the axis at each knot
+    hit_width: &hit_width [0.1607, 0.3298, 0.5207, 0.7073, 0.9101, 1.3539, 2.1629, 2.9738, 3.7749, 5.4143, 7.1394, 10.2241, 12.9082, 18.064, 21.4003]  # calibrated on seeds 7 (the same fit): m, cross-flow std of P(hit) at each knot
+    hit_upflow: 0.071     # calibrated on seeds 7 (the same fit): m, the edge up-flow of the source (the filament plume has no odor there)
+    source_spread: 0.0    # chosen: m, a hypothesis is a point (the grid adds its cell's spread)
+    rate: 0.561           # ref+fit: Vergassola's R (1/s) for model=vergassola, maximum-likelihood fit to the same hit map with a = 1 m (scripts/peer_encounter_fit.py)
+    diffusivity: 3.627    # ref+fit: Vergassola's D (m^2/s), same fit
     lifetime: 1.0e+6      # ref+fit: Vergassola's tau (s); the fit runs to infinity (the area bounds the plume)
-    searcher_size: 1.0    # chosen: Vergassola's searcher size a (m); the fit cannot tell 0.1 from 1 m, and 1 m keeps hits from being explained by a source under the vehicle
+    searcher_size: 1.0    # chosen: Vergassola's searcher size a (m); the fit cannot tell 0.1 from 1 m
     p_false: 0.001        # chosen: false-alarm floor per sample: one unexplained hit must not zero the posterior
-  particle_filter:        # peer: Li, Meng, Wang & Zeng 2011 (Auton. Robots 30) particle filter; declares itself, then goes home
-    n_particles: 2000     # chosen: source hypotheses, ~1 per m^2 once the cloud is 40 x 40 m
-    seed: 0               # chosen: the filter's own generator seed (resampling, jitter), the same in runner and node
-    resample_ess: 0.5     # ref: resample when the effective sample size falls below N/2 (the usual rule)
-    jitter: 0.5           # chosen: m, regularisation noise after resampling, a fifth of the plume's width scale
+    evidence_weight: 1.0  # ref: each sample's full likelihood, as the references (independent samples)
+  particle_filter:        # peer: Li, Meng, Wang & Zeng 2011 (Auton. Robots 30) as MAPIRlab GSL's particle_filter; declares itself, then goes home
+    n_particles: 2000     # chosen: source hypotheses, ~1 per m^2 once the cloud is 40 x 40 m (GSL's 500 are for rooms)
+    seed: 0               # chosen: the filter's own generator seed (generation, resampling), the same in runner and node
+    resample_ess: 0.25    # ref: GSL resamples when the effective sample size falls below N/4
+    resampling: regenerate  # ref: GSL's: heavy particles spawn, light ones survive at 1/3, the wind history refills; jitter = systematic resampling + jitter
+    spawn_std: 1.0        # ref: GSL, m, std of a heavy particle's children
+    max_spawn: 5          # ref: GSL, children of one particle at most
+    keep_light: 0.3333333333333333  # ref: GSL, a particle lighter than 1/N survives with probability 1/3
+    jitter: 0.5           # chosen: m, the noise after systematic resampling (resampling=jitter), a fifth of the plume's width 10 m down-flow
+    wind_dt: 1.0          # ref: GSL deltaT, s, the wind history's averaging period
+    wind_history: 30      # ref: GSL numberOfWindObs, averages kept (30 s, 60 m up-flow at 2 m/s)
     flow_tau: 30.0        # chosen: as infotaxis
     speed: 2.0            # chosen: as tracing
     lost_s: 60.0          # chosen: s without a detection before Find-Plume sweeps again (as the cloverleaf's 60 s)
-    declare_spread: 1.5   # chosen: m, declare when the cloud's largest standard deviation is at most 1.5 m
+    convergence: gsl      # ref: GSL's test, the particles' rms distance from their mean; largest_axis = the std along the cloud's longest axis
+    declare_spread: 1.5   # chosen: m, declare when the convergence measure is at most 1.5 m
     min_detections: 5     # chosen: detections before a declaration may happen
-    rate: 0.586           # ref+fit: as infotaxis (the same fitted encounter model)
-    diffusivity: 3.13     # ref+fit: as infotaxis
+    declare_samples: 1    # chosen: the first converged sample declares
+    model: calibrated     # chosen: as infotaxis
+    hit_along: *hit_along  # chosen: as infotaxis
+    hit_peak: *hit_peak   # calibrated on seeds 7: as infotaxis
+    hit_width: *hit_width  # calibrated on seeds 7: as infotaxis
+    hit_upflow: 0.071     # calibrated on seeds 7: as infotaxis
+    source_spread: 0.0    # chosen: m, a particle is a point
+    rate: 0.561           # ref+fit: as infotaxis
+    diffusivity: 3.627    # ref+fit: as infotaxis
     lifetime: 1.0e+6      # ref+fit: as infotaxis
     searcher_size: 1.0    # chosen: as infotaxis
     p_false: 0.001        # chosen: as infotaxis
+    evidence_weight: 1.0  # ref: as infotaxis
   declare_source:
     declared_radius: 1.0  # chosen: the declared point counts as visited within 1 m (mission.visit_declared), inside the camera's ~2 m footprint
     speed: 3.0            # chosen: transit home without sensing needs, faster than tracing
