@@ -34,7 +34,7 @@ def test_each_results_file_says_what_produced_it_and_comes_from_its_batch():
 
 def test_tuned_methods_are_quoted_on_seeds_that_played_no_part_in_tuning():
     for b in R.BATCHES:
-        if b.tuned_on:
+        if b.tuned_on and not b.name.startswith("tune_"):  # a tuning run is on its tuning seed by definition
             s = RESULTS[b.name]["summary"]
             assert s["seed"] not in b.tuned_on, f"{b.name}: its headline is on a tuning batch"
     # refined's headline batches are both hold-outs, and the README names the tuning seeds beside them

@@ -42,6 +42,8 @@ REFINED_TUNING = (7, 2026)
 TABLE_SEED = 2026
 #: batch seed that played no part in any tuning (hold-out)
 HOLDOUT = (11, 5)
+#: the batch seed the peers are tuned on (ISSUE 25's convention; hold-out: HOLDOUT)
+PEER_TUNING = (7,)
 MAP = "behaviors.plume_map.enabled=true"
 REFINED = "declare.method=refined"
 
@@ -66,6 +68,14 @@ class Batch:
 def _mc(name, what, *args, runs=1000, seed=TABLE_SEED, tuned_on=(), minutes=2.0) -> Batch:
     argv = ("montecarlo", "--runs", str(runs), "--seed", str(seed), *args)
     return Batch(name, "montecarlo", argv, what, tuned_on, "montecarlo.png", minutes)
+
+
+def _tune(strategy: str, what: str, *axes: str, runs: int, minutes: float) -> Batch:
+    """A peer's tuning run: a sweep over ``behaviors.<strategy>.<key>=<values>`` on the tuning seed."""
+    grid = tuple(x for a in axes for x in ("--grid", f"behaviors.{strategy}.{a}"))
+    argv = ("sweep", "--set", f"strategy={strategy}", *grid, "--runs", str(runs), "--seed", str(PEER_TUNING[0]))
+    return Batch(f"tune_{strategy}", "sweep", argv, f"{strategy}'s tuning: {what}", PEER_TUNING, "heatmap.png",
+                 minutes)
 
 
 def _set(*kv: str) -> tuple[str, ...]:
@@ -96,6 +106,12 @@ BATCHES: tuple[Batch, ...] = (
           ("sweep", "--grid", "declare.eps_t=2:10:2", "--grid", "declare.n_dec=3,4,6,8", "--runs", "30",
            "--seed", str(TABLE_SEED)),
           "SIZ_T's two parameters: success, error and T_D over eps_T x N_dec", (), "heatmap.png", 1.5),
+    _tune("infotaxis", "evidence_weight x find_probability x the declaration's spread, 27 cells x 50 missions",
+          "find_probability=0,0.25,1", "evidence_weight=0.15,0.3,0.6", "declare_std=2,3,4", runs=50,
+          minutes=60.0),
+    _tune("particle_filter", "evidence_weight x the declaration (spread, rule, detections, samples), 32 x 50",
+          "evidence_weight=0.5,1", "declare_spread=1.5,2.5", "convergence=gsl,largest_axis",
+          "min_detections=5,20", "declare_samples=1,10", runs=50, minutes=45.0),
     Batch("bench", "bench", ("bench",), "speed: simulator, graph, bags, vision, viz, plume map, Monte Carlo",
           (), None, 6.0),
 )
