@@ -117,11 +117,11 @@ def _core(**kw) -> Infotaxis:
 
 def test_not_found_here_each_sample_rules_out_the_vehicles_cell():
     """OTTO's update: a sample at r says the source is not in r's cell (today's code never did)."""
-    core = _core()
+    core = _core(find_probability=1.0)
     core.observe(41.3, 0.7, True)
     assert core.posterior.ravel()[core.cell_of(41.3, 0.7)] == 0.0
     assert core.posterior.ravel()[core.cell_of(37.0, 0.7)] > 0.0
-    soft = _core(find_probability=0.25)
+    soft = _core(find_probability=0.25, evidence_weight=1.0)
     before = soft.core.p.copy()
     soft.observe(41.3, 0.7, False)
     i, j = soft.cell_of(41.3, 0.7), soft.cell_of(5.0, 15.0)
@@ -133,7 +133,7 @@ def test_not_found_here_each_sample_rules_out_the_vehicles_cell():
 def _brute_force_delta_s(core: Infotaxis, cands):
     """Vergassola's ΔS by explicit (tempered) Bayes updates of the whole posterior for each outcome."""
     P = core.posterior.ravel().copy()
-    S, w, pf = _entropy(P), core.params.encounter.evidence_weight, core.params.find_probability
+    S, w, pf = _entropy(P), core.params.evidence_weight, core.params.find_probability
     out = []
     for cx, cy in cands:
         h = detection_probability(core.params.encounter, cx, cy, core.cx, core.cy, *FLOW, core.params.sample_period,
@@ -163,8 +163,8 @@ def _brute_force_delta_s(core: Infotaxis, cands):
     [((40.0, 0.0), True), ((42.0, 2.0), False), ((44.0, 0.0), False), ((40.0, -2.0), True)],
     [((20.0, 10.0), False), ((22.0, 10.0), False), ((24.0, 8.0), False)],
 ])
-@pytest.mark.parametrize("kw", [{}, {"find_probability": 0.0}, {"encounter": VERGASSOLA},
-                                {"encounter": EncounterParams(evidence_weight=0.3), "find_probability": 0.5}])
+@pytest.mark.parametrize("kw", [{}, {"find_probability": 1.0, "evidence_weight": 1.0}, {"encounter": VERGASSOLA},
+                                {"evidence_weight": 0.3, "find_probability": 0.5}])
 def test_the_chosen_move_is_the_brute_force_entropy_minimiser_and_never_stay(history, kw):
     core = _core(**kw)
     for (x, y), hit in history:
@@ -227,7 +227,7 @@ def test_in_its_models_world_infotaxis_finds_the_source_declares_and_goes_home(v
     there, the declaration is within 3 m and the vehicle returns home and reports it."""
     rng = np.random.default_rng(3)
     home = DeclareSourceParams(home_x=50.0, home_y=-10.0)
-    core = _core(home=home, find_probability=0.0, encounter=EncounterParams(evidence_weight=0.5))
+    core = _core(home=home)
     enc, dt = core.params.encounter, core.params.sample_period
     v = vehicle_cls(50.0, -10.0, yaw=math.pi / 2)
     t, held, decl, complete = 0.0, -math.inf, None, None
@@ -277,4 +277,4 @@ def test_calibrated_profiles_are_checked():
     with pytest.raises(FieldError, match="model"):
         EncounterParams(model="gaussian")
     with pytest.raises(FieldError, match="evidence_weight"):
-        EncounterParams(evidence_weight=0.0)
+        InfotaxisParams(evidence_weight=0.0)

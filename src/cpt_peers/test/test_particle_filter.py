@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cpt_behaviors.core.declare_source import DeclareSourceParams
-from cpt_peers.core.encounter import EncounterParams, detection_probability, spread
+from cpt_peers.core.encounter import detection_probability, spread
 from cpt_peers.core.particle_filter import MIN_SPREAD, ParticleFilter, ParticleFilterParams, systematic_resample
 
 FLOW = (2.0, 0.0)
@@ -134,7 +134,7 @@ def test_gsl_convergence_is_the_rms_distance_from_the_mean():
 
 def test_each_sample_is_tempered_by_the_evidence_weight():
     for wt in (1.0, 0.3):
-        pf = _pf(encounter=EncounterParams(evidence_weight=wt))
+        pf = _pf(evidence_weight=wt)
         pf.observe(60.0, 0.0, True)
         w0, x, y = pf.w.copy(), pf.x.copy(), pf.y.copy()
         pf.observe(58.0, 0.5, False)

@@ -136,10 +136,10 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     step: 2.0             # ref: one move to a neighbouring point per observation (Vergassola), 2 m = one 1.2 Hz sample at 2 m/s
     moves: 8              # chosen: headings of the candidate moves, the axes and diagonals (OTTO's grid: the 4 axes; a vehicle can take any heading); no "stay" (neither reference has it)
     margin: 2.0           # chosen: m, candidates this close to the area's edge are not taken
-    find_probability: 1.0 # ref: OTTO's and Vergassola's searcher would find a source in its own cell: each sample rules that cell out
+    find_probability: 0.0 # tuned on seeds 7 (results/tune_infotaxis.json): a vehicle does not see the source it passes over; ruling its cells out (OTTO's 1) erases the source's own (1: <= 48 %, 0: 100 % success)
     speed: 2.0            # chosen: as tracing
     flow_tau: 30.0        # chosen: s, the model's mean flow: low-pass over about one large-meander period (~31 s)
-    declare_std: 2.0      # chosen: m, declare when the posterior's spread sqrt(sum P |r - mean|^2) is at most 2 m (GrGSL's variance rule), well inside the 10 m success radius
+    declare_std: 3.0      # tuned on seeds 7 (results/tune_infotaxis.json): m, declare when the posterior's spread sqrt(sum P |r - mean|^2) is at most 3 m (GrGSL's rule): 50 / 50, error 1.25 m, T_D 162 s (2 m: 50 / 50, 198 s)
     declare_samples: 5    # chosen: ...for 5 samples in a row (~4 s), so one burst of hits does not declare
     model: calibrated     # chosen: the simulator's measured hit map (scripts/peer_encounter_fit.py); vergassola = the parametric encounter rate
     hit_along: &hit_along [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 75.0]  # chosen: m down-flow of the source, the calibrated profiles' knots (dense where the ribbon narrows)
@@ -152,7 +152,7 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     lifetime: 1.0e+6      # ref+fit: Vergassola's tau (s); the fit runs to infinity (the area bounds the plume)
     searcher_size: 1.0    # chosen: Vergassola's searcher size a (m); the fit cannot tell 0.1 from 1 m
     p_false: 0.001        # chosen: false-alarm floor per sample: one unexplained hit must not zero the posterior
-    evidence_weight: 1.0  # ref: each sample's full likelihood, as the references (independent samples)
+    evidence_weight: 0.6  # tuned on seeds 7 (results/tune_infotaxis.json): each sample's likelihood to the power 0.6, as consecutive 1.2 Hz samples are correlated (0.15: <= 50 %, 0.3: 98 %, 0.6: 100 %)
   particle_filter:        # peer: Li, Meng, Wang & Zeng 2011 (Auton. Robots 30) as MAPIRlab GSL's particle_filter; declares itself, then goes home
     n_particles: 2000     # chosen: source hypotheses, ~1 per m^2 once the cloud is 40 x 40 m (GSL's 500 are for rooms)
     seed: 0               # chosen: the filter's own generator seed (generation, resampling), the same in runner and node
@@ -167,10 +167,10 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     flow_tau: 30.0        # chosen: as infotaxis
     speed: 2.0            # chosen: as tracing
     lost_s: 60.0          # chosen: s without a detection before Find-Plume sweeps again (as the cloverleaf's 60 s)
-    convergence: gsl      # ref: GSL's test, the particles' rms distance from their mean; largest_axis = the std along the cloud's longest axis
-    declare_spread: 1.5   # chosen: m, declare when the convergence measure is at most 1.5 m
-    min_detections: 5     # chosen: detections before a declaration may happen
-    declare_samples: 1    # chosen: the first converged sample declares
+    convergence: largest_axis  # tuned on seeds 7 (results/tune_particle_filter.json): the std along the cloud's longest axis (48 / 50; GSL's rms distance from the mean, 46 / 50)
+    declare_spread: 2.5   # tuned on seeds 7 (results/tune_particle_filter.json): m, declare at a convergence measure of 2.5 m (1.5 m: <= 76 %, most misses over time)
+    min_detections: 20    # tuned on seeds 7 (results/tune_particle_filter.json): 20 detections first (5: 10 of 50 spurious, a burst far down-flow collapses the cloud at the vehicle)
+    declare_samples: 1    # tuned on seeds 7 (results/tune_particle_filter.json): the first converged sample declares (10 in a row: 40 / 50, more over time)
     model: calibrated     # chosen: as infotaxis
     hit_along: *hit_along  # chosen: as infotaxis
     hit_peak: *hit_peak   # calibrated on seeds 7: as infotaxis
@@ -182,7 +182,7 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     lifetime: 1.0e+6      # ref+fit: as infotaxis
     searcher_size: 1.0    # chosen: as infotaxis
     p_false: 0.001        # chosen: as infotaxis
-    evidence_weight: 1.0  # ref: as infotaxis
+    evidence_weight: 1.0  # tuned on seeds 7 (results/tune_particle_filter.json): untempered (0.5: <= 66 %, the cloud converges too late)
   declare_source:
     declared_radius: 1.0  # chosen: the declared point counts as visited within 1 m (mission.visit_declared), inside the camera's ~2 m footprint
     speed: 3.0            # chosen: transit home without sensing needs, faster than tracing

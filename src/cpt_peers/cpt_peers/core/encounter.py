@@ -22,8 +22,9 @@ is at r₀, in the frame of the measured mean flow f̂ (``flow_tau``). Two model
 Both add a false-alarm floor p_f (h = p_f + (1 − p_f)·q): one unexplained hit must not zero the
 posterior. Consecutive 1.2 Hz samples are not independent (at a fixed point in the plume
 P(hit | previous hit) ≈ 0.7 against a marginal of 0.13–0.4, an integrated autocorrelation of 5–8
-samples), so each sample's evidence is tempered: the posterior is multiplied by h^w (or (1 − h)^w),
-``evidence_weight`` w ≤ 1, as cpt's plume map does (``behaviors.plume_map.evidence_weight``).
+samples), so each peer tempers each sample's evidence: its posterior is multiplied by h^w (or
+(1 − h)^w), ``evidence_weight`` w ≤ 1 of the peer's params, as cpt's plume map does
+(``behaviors.plume_map.evidence_weight``).
 """
 
 from __future__ import annotations
@@ -64,7 +65,6 @@ class EncounterParams:
     lifetime : τ, s, a patch's lifetime. Fit: unbounded; 1e6.
     searcher_size : a, m, the searcher's size. 1.0 (not identifiable by the fit).
     p_false : false-alarm probability per sample (the floor of h). Default 0.001.
-    evidence_weight : w, the exponent of each sample's likelihood (1 = independent samples).
     """
 
     model: str = spec("calibrated", choices=MODELS)
@@ -82,7 +82,6 @@ class EncounterParams:
     lifetime: float = spec(1.0e6, lo=0.0, strict=True, hi=1e12, unit="s")
     searcher_size: float = spec(1.0, lo=0.0, strict=True, hi=100.0, unit="m")
     p_false: float = spec(0.001, lo=0.0, hi=0.5)
-    evidence_weight: float = spec(1.0, lo=0.0, strict=True, hi=1.0)
 
     def __post_init__(self):
         check(self)

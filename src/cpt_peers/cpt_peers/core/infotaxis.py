@@ -11,7 +11,8 @@ cells, Bayes' update with "not found here", the expected entropy change of each 
   samples), a miss or a hit of the binary detector, under the detection model
   ``cpt_peers.core.encounter`` (the simulator's calibrated hit map, in the frame of the measured
   flow, the cell's size convolved in), tempered by ``evidence_weight`` (consecutive samples are
-  correlated). The cell the vehicle is in is ruled out ("not found here", OTTO's update).
+  correlated). "Not found here" (OTTO's update) rules out ``find_probability`` of the vehicle's
+  cell; the tuning set it to 0 (a vehicle does not see the source it passes over).
 * Moves: ``moves`` headings evenly spaced from +x (8: the axes and diagonals; OTTO's grid has the 4
   axes), each a point ``step`` m away; staying is not a move (neither Vergassola's nor OTTO's
   searcher stays). A new decision when the vehicle reaches its goal (or after 1.5 x the time the
@@ -59,8 +60,11 @@ class InfotaxisParams(ModelSearchParams):
     margin : m, candidates closer than this to the area's edge are not taken. Default 2.0.
     find_probability : the chance that a source in the vehicle's cell would have been found: the
         share of that cell's probability each sample rules out ("not found here") and the weight of
-        the "found" term of ΔS. Default 1.0: OTTO's and Vergassola's searcher.
-    declare_std : m, declare when the posterior's spread sqrt(Σ P·|r − r̄|²) is at most this.
+        the "found" term of ΔS. OTTO's and Vergassola's searcher: 1. Tuned (seed 7): 0 — a vehicle
+        passing over the source does not see it, and ruling out the cells it passes erases the
+        source's own (1: 0–48 % success; 0.25: 2–84 %; 0: up to 100 %).
+    evidence_weight : w, the exponent of each sample's likelihood (1 = independent samples). Tuned: 0.6.
+    declare_std : m, declare when the posterior's spread sqrt(Σ P·|r − r̄|²) is at most this. Tuned: 3.0.
     declare_samples : consecutive samples the spread must stay at most ``declare_std``.
     """
 
@@ -68,8 +72,9 @@ class InfotaxisParams(ModelSearchParams):
     step: float = spec(2.0, lo=0.0, strict=True, hi=100.0, unit="m")
     moves: int = spec(8, lo=3, hi=64)
     margin: float = spec(2.0, lo=0.0, hi=1000.0, unit="m")
-    find_probability: float = spec(1.0, lo=0.0, hi=1.0)
-    declare_std: float = spec(2.0, lo=0.0, strict=True, hi=1000.0, unit="m")
+    find_probability: float = spec(0.0, lo=0.0, hi=1.0)
+    evidence_weight: float = spec(0.6, lo=0.0, strict=True, hi=1.0)
+    declare_std: float = spec(3.0, lo=0.0, strict=True, hi=1000.0, unit="m")
     declare_samples: int = spec(5, lo=1, hi=1000000)
 
     def __post_init__(self):
@@ -107,7 +112,7 @@ class Infotaxis(HomeReports):
         gx, gy = np.meshgrid(xs, ys)
         self.cx, self.cy = gx.ravel(), gy.ravel()
         n = self.cx.shape[0]
-        self.core = InfotaxisCore(np.ones(n), evidence_weight=p.encounter.evidence_weight, p_find=p.find_probability)
+        self.core = InfotaxisCore(np.ones(n), evidence_weight=p.evidence_weight, p_find=p.find_probability)
         # a source anywhere in its cell: the cell's own spread (uniform, per axis) in the model
         self._spread = math.sqrt((self.dx * self.dx + self.dy * self.dy) / 24.0)
         self._headings = [(math.cos(2.0 * math.pi * k / p.moves), math.sin(2.0 * math.pi * k / p.moves))

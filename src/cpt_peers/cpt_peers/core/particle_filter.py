@@ -6,7 +6,7 @@ environments with a particle filter algorithm" (Autonomous Robots 30, 281–292,
 source hypotheses, weighted by every sample; the vehicle heads for their mean; the source is
 declared when they have converged. Written for cpt from those descriptions. The likelihood is not
 Li et al.'s puff model of the wind history but the detection model both Bayesian peers use
-(``cpt_peers.core.encounter``: the simulator's calibrated hit map, tempered by ``evidence_weight``),
+(``cpt_peers.core.encounter``: the simulator's calibrated hit map; ``evidence_weight`` tempers it),
 so the two differ in how they search and declare, not in what they believe. As GSL's:
 
 * Wind history: the measured flow averaged over ``wind_dt`` s (mean speed, mean direction), the
@@ -80,10 +80,14 @@ class ParticleFilterParams(ModelSearchParams):
     wind_dt : s, the wind history's averaging period (GSL ``deltaT``). 1.0.
     wind_history : averages kept (GSL ``numberOfWindObs``). 30.
     lost_s : s without a detection after which Find-Plume takes over.
+    evidence_weight : w, the exponent of each sample's likelihood (1 = independent samples). Tuned
+        (seed 7): 1.0 — tempered weights (0.5) rarely degenerate, so the cloud seldom resamples and
+        converges too late (22–66 % success, mostly over time).
     convergence : "gsl" (rms distance from the mean) or "largest_axis" (std along the longest axis).
-    declare_spread : m, declare when the convergence measure is at most this (GSL ``Rconv``: 0.5).
-    min_detections : detections needed before a declaration.
-    declare_samples : consecutive samples the convergence must hold.
+        Tuned: largest_axis (48 / 50 against GSL's 46 / 50 at the same settings).
+    declare_spread : m, declare when the convergence measure is at most this (GSL ``Rconv``: 0.5). Tuned: 2.5.
+    min_detections : detections needed before a declaration. Tuned: 20.
+    declare_samples : consecutive samples the convergence must hold. Tuned: 1.
     """
 
     n_particles: int = spec(2000, lo=10, hi=1000000)
@@ -97,9 +101,10 @@ class ParticleFilterParams(ModelSearchParams):
     wind_dt: float = spec(1.0, lo=0.0, strict=True, hi=1e4, unit="s")
     wind_history: int = spec(30, lo=1, hi=100000)
     lost_s: float = spec(60.0, lo=0.0, strict=True, hi=1e6, unit="s")
-    convergence: str = spec("gsl", choices=("gsl", "largest_axis"))
-    declare_spread: float = spec(1.5, lo=0.0, strict=True, hi=1000.0, unit="m")
-    min_detections: int = spec(5, lo=1, hi=1000000)
+    evidence_weight: float = spec(1.0, lo=0.0, strict=True, hi=1.0)
+    convergence: str = spec("largest_axis", choices=("gsl", "largest_axis"))
+    declare_spread: float = spec(2.5, lo=0.0, strict=True, hi=1000.0, unit="m")
+    min_detections: int = spec(20, lo=1, hi=1000000)
     declare_samples: int = spec(1, lo=1, hi=1000000)
 
 
@@ -235,7 +240,7 @@ class ParticleFilter(HomeReports):
                            model_constants(p.encounter, self._flow.u, self._flow.v, p.sample_period), h)
         if not detected:
             np.subtract(1.0, h, out=h)
-        kn.reweight(self.w, h, p.encounter.evidence_weight)
+        kn.reweight(self.w, h, p.evidence_weight)
         self.maybe_resample()
 
     def maybe_resample(self) -> None:
