@@ -2,7 +2,7 @@
 
 import pytest
 
-from cpt_bringup.core.scenario import ScenarioError, builtin_names, load_scenario, parse_set
+from cpt_bringup.core.scenario import ScenarioError, builtin_names, load_scenario, load_scenario_text, parse_set
 
 
 def test_paper_scenario_carries_the_papers_values():
@@ -144,3 +144,16 @@ def test_a_huge_obstacle_is_one_line_with_the_allowed_range(tmp_path, capsys):
     assert cpt_main(["mission", "--scenario", str(f)]) == 2
     err = capsys.readouterr().err
     assert err == f"cpt mission: error: {RADIUS_LINE}\n"
+
+
+def test_a_recorded_scenario_from_another_version_skips_keys_it_does_not_know_and_names_them():
+    """A bag stores every key of its day; a renamed parameter must not make it unreadable."""
+    text = "name: paper\nbehaviors:\n  surge_cast:\n    cast_width: 2.0\n  maintain_plume:\n    speed: 1.5\n"
+    with pytest.raises(ScenarioError, match="unknown scenario key 'behaviors.surge_cast.cast_width'"):
+        load_scenario_text(text, "bag")
+    unknown: list[str] = []
+    s = load_scenario_text(text, "bag", unknown=unknown)
+    assert unknown == ["'behaviors.surge_cast.cast_width'"]
+    assert s["behaviors"]["maintain_plume"]["speed"] == 1.5  # the keys it knows still apply
+    with pytest.raises(ScenarioError):  # and their values are still checked
+        load_scenario_text(text.replace("1.5", "-3"), "bag", unknown=[])

@@ -73,7 +73,13 @@ def scenario_of(reader: BagReader, sets: list[str] | None = None, scenario: str 
     text = reader.metadata.get(SCENARIO_METADATA, {}).get("yaml")
     if scenario is not None or not text:
         return load_scenario(scenario, sets or [])
-    return load_scenario_text(text, f"{reader.path}: metadata {SCENARIO_METADATA!r}", sets or [], "bag")
+    unknown: list[str] = []
+    s = load_scenario_text(text, f"{reader.path}: metadata {SCENARIO_METADATA!r}", sets or [], "bag", unknown)
+    if unknown:
+        more = f" (+{len(unknown) - 3} more)" if len(unknown) > 3 else ""
+        reader.notes.append(f"the bag's scenario has {len(unknown)} key(s) this cpt does not know, ignored "
+                            f"(recorded by another version): {', '.join(unknown[:3])}{more}")
+    return s
 
 
 def _fill(cls, values: dict, **extra):

@@ -111,11 +111,13 @@ PEER_RULES = ("[{method: siz_t, eps_t: 6, n_dec: 6}, {method: siz_t, eps_t: 8, n
               "{method: siz_t, eps_t: 10, n_dec: 6}, {method: refined, eps_t: 6, n_dec: 6}]")
 
 
-def _tune(strategy: str, grid: tuple[str, ...], runs: int, what: str, minutes: float) -> Batch:
+def _tune(strategy: str, grid: tuple[str, ...], runs: int, what: str, minutes: float, rules: bool = True) -> Batch:
     """A peer's tuning: one ``cpt sweep`` on the tuning seed, the paper scenario, within the
-    budget every strategy gets (at most 2000 missions: cells x runs)."""
-    argv = ("sweep", "--set", f"strategy={strategy}", *(x for g in grid for x in ("--grid", g)),
-            "--grid", f"behaviors.{strategy}.declare={PEER_RULES}", "--runs", str(runs), "--seed", str(PEER_TUNING))
+    budget every strategy gets (at most 2000 missions: cells x runs). A surge peer's grid also
+    tries the declaration rules (``rules``); a Bayesian peer's rule is in its own grid."""
+    axes = (*grid, f"behaviors.{strategy}.declare={PEER_RULES}") if rules else grid
+    argv = ("sweep", "--set", f"strategy={strategy}", *(x for g in axes for x in ("--grid", g)),
+            "--runs", str(runs), "--seed", str(PEER_TUNING))
     return Batch(f"tune_{strategy}", "sweep", argv, what, "heatmap.png", minutes)
 
 
@@ -141,6 +143,15 @@ BATCHES: tuple[Batch, ...] = (
           "surge-cast's tuning: GSL's step, the exploration's length and the declaration rule (32 cells x 62)", 30.0),
     _tune("surge_spiral", ("behaviors.surge_spiral.spiral_max_radius=12,24",), 125,
           "surge-spiral's tuning: the spiral's extent and the declaration rule (16 cells x 125)", 30.0),
+    _tune("infotaxis", tuple(f"behaviors.infotaxis.{a}" for a in (
+              "find_probability=0,0.25,1", "evidence_weight=0.15,0.3,0.6", "declare_std=2,3,4")), 50,
+          "infotaxis' tuning: evidence_weight x find_probability x the declaration's spread (27 cells x 50)", 60.0,
+          rules=False),
+    _tune("particle_filter", tuple(f"behaviors.particle_filter.{a}" for a in (
+              "evidence_weight=0.5,1", "declare_spread=1.5,2.5", "convergence=gsl,largest_axis",
+              "min_detections=5,20", "declare_samples=1,10")), 50,
+          "the particle filter's tuning: evidence_weight x the declaration (spread, rule, detections, samples; "
+          "32 cells x 50)", 45.0, rules=False),
     _bm("benchmark_paper", "paper", "the paper's strategy against four peers on the paper scenario, both rules",
                8.0),
     *(_bm(f"benchmark_{sc}", sc, f"the same on the {sc} robustness scenario", 8.0) for sc in ROBUST),
@@ -541,7 +552,7 @@ def _benchmark(r: dict[str, dict]) -> str:
     docs = [r[n] for n in BENCHMARKS]
     tuned = docs[0].get("tuned_on") or {}
     named = ", ".join(f"{st} on {_seed_list(v)}" for st, v in tuned.items() if v) or "none"
-    out = [f"Tuning of the surge peers (`cpt results --only {','.join(TUNINGS)}`; batch seed {PEER_TUNING}, the "
+    out = [f"Tuning of the peers (`cpt results --only {','.join(TUNINGS)}`; batch seed {PEER_TUNING}, the "
            "paper scenario, at most 2000 missions per strategy):", ""]
     out += [_tuning_line(d) for d in tunes]
     out += ["", f"Hold-out benchmark, `--seed {docs[0]['summary']['seed']}` (tuned: {named}; the paper's "

@@ -147,9 +147,14 @@ def _check_value(path: str, value: Any, default: Any) -> Any:
     return list(v) if isinstance(v, tuple) else v
 
 
-def _merge(base: dict, over: dict, schema: dict, prefix: str, valid: list[str]) -> None:
+def _merge(base: dict, over: dict, schema: dict, prefix: str, valid: list[str],
+           unknown: list[str] | None = None) -> None:
+    """Merge ``over`` into ``base``; an unknown key raises, or is skipped and named in ``unknown``."""
     for k, v in over.items():
         path = f"{prefix}{k}"
+        if isinstance(k, str) and k not in schema and unknown is not None:
+            unknown.append(brief(path, 80))
+            continue
         if not isinstance(k, str) or k not in schema:
             near = difflib.get_close_matches(path, valid, n=1, cutoff=0.5) if len(path) < 200 else []
             hint = f"; did you mean {near[0]!r}?" if near else ""
@@ -157,7 +162,7 @@ def _merge(base: dict, over: dict, schema: dict, prefix: str, valid: list[str]) 
         default = schema[k]
         if isinstance(default, dict) and k not in P.FREE_FORM:
             _check_value(path, v, default)
-            _merge(base[k], v, default, path + ".", valid)
+            _merge(base[k], v, default, path + ".", valid, unknown)
         else:
             base[k] = _check_value(path, v, default)
 
@@ -261,23 +266,28 @@ def resolve_declare(scenario: dict, given: frozenset[str] | set[str]) -> dict:
     return scenario
 
 
-def load_scenario_text(text: str, origin: str, sets: list[str] | None = None, default_name: str = "scenario") -> dict:
+def load_scenario_text(text: str, origin: str, sets: list[str] | None = None, default_name: str = "scenario",
+                       unknown: list[str] | None = None) -> dict:
     """A scenario given as YAML text (a bag's ``cpt_scenario`` metadata), validated as a file is.
 
     Its ``name`` is kept when it is a short plain name (letters, digits, ``_.-``), else ``default_name``.
+    With ``unknown`` (a list), keys this version does not have are skipped and named there instead
+    of refused: a bag recorded by an older cpt stores every key of its day, and a renamed
+    parameter must not make the recording unreadable. Every other check still holds.
     """
     overlay = _read_yaml(text, origin)
     name = overlay.get("name")
-    return _compose(overlay, name if isinstance(name, str) and _NAME.fullmatch(name) else default_name, sets)
+    return _compose(overlay, name if isinstance(name, str) and _NAME.fullmatch(name) else default_name, sets,
+                    unknown)
 
 
-def _compose(overlay: dict | None, name: str, sets: list[str] | None) -> dict:
+def _compose(overlay: dict | None, name: str, sets: list[str] | None, unknown: list[str] | None = None) -> dict:
     schema = _builtin("paper")
     valid = _paths(schema)
     scenario = copy.deepcopy(schema)
     if overlay is not None:
         overlay.pop("name", None)
-        _merge(scenario, overlay, schema, "", valid)
+        _merge(scenario, overlay, schema, "", valid, unknown)
     for item in sets or []:
         key, value = parse_set(item)
         _merge(scenario, _nest(key, value), schema, "", valid)
