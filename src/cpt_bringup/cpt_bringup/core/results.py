@@ -145,13 +145,13 @@ BATCHES: tuple[Batch, ...] = (
           "surge-spiral's tuning: the spiral's extent and the declaration rule (16 cells x 125)", 30.0),
     _tune("infotaxis", tuple(f"behaviors.infotaxis.{a}" for a in (
               "find_probability=0,0.25,1", "evidence_weight=0.15,0.3,0.6", "declare_std=2,3,4")), 50,
-          "infotaxis' tuning: evidence_weight x find_probability x the declaration's spread (27 cells x 50)", 60.0,
-          rules=False),
+          "infotaxis's tuning: evidence_weight x find_probability x the declaration's spread, 27 cells x 50 "
+          "missions", 60.0, rules=False),
     _tune("particle_filter", tuple(f"behaviors.particle_filter.{a}" for a in (
               "evidence_weight=0.5,1", "declare_spread=1.5,2.5", "convergence=gsl,largest_axis",
               "min_detections=5,20", "declare_samples=1,10")), 50,
-          "the particle filter's tuning: evidence_weight x the declaration (spread, rule, detections, samples; "
-          "32 cells x 50)", 45.0, rules=False),
+          "particle_filter's tuning: evidence_weight x the declaration (spread, rule, detections, samples), "
+          "32 x 50", 45.0, rules=False),
     _bm("benchmark_paper", "paper", "the paper's strategy against four peers on the paper scenario, both rules",
                8.0),
     *(_bm(f"benchmark_{sc}", sc, f"the same on the {sc} robustness scenario", 8.0) for sc in ROBUST),
