@@ -20,8 +20,9 @@ from cpt_bringup import procs
 pytestmark = pytest.mark.graph
 CPT = [sys.executable, "-m", "cpt_bringup.cli.main"]
 #: candidate seeds per peer; the test takes the first whose in-process mission declares (so the
-#: declaration and the way home cross the wire too) and ends within 500 s
-SEEDS = (4, 5, 2, 6, 7, 8, 3, 1)
+#: declaration and the way home cross the wire too) and ends within 500 s (surge-spiral's tuned
+#: rule, refined, mostly declares at its 600 s fallback: of seeds 1-30 only 26 ends within 500 s)
+SEEDS = (4, 5, 2, 6, 7, 8, 3, 1, 26)
 PEERS = ("surge_cast", "surge_spiral", "infotaxis", "particle_filter")
 
 
