@@ -39,12 +39,12 @@ run: setup
 # The ROS-free tier: every test not marked `graph` (conftest.py marks a test that uses a ROS fixture;
 # there a ROS context is an error), in a few minutes; `make test` is the whole suite (CI runs it).
 check: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 -m "not graph" tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 -m "not graph" tests src
 
 # Both cores: the DDS tier on one pytest-xdist worker, one test at a time (conftest.py groups it),
 # the ROS-free tests on both.
 test: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --dist loadgroup tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 --dist loadgroup tests src
 
 bench: setup
 	$(BIN)/cpt bench
