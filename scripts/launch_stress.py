@@ -3,6 +3,7 @@
 leftover processes, incomplete mission JSONs; report the slowest stop.
 
     .venv/bin/python scripts/launch_stress.py --seeds 1:150 --modes composed,isolated --out /tmp/stress
+    .venv/bin/python scripts/launch_stress.py --set t_max=120 ...   # each mission ends by T_max sooner
 
 Each launch is `cpt launch --seed S --json [--isolated] --run-dir OUT/<mode>-<seed>`, the modes
 interleaved seed by seed (composed S, isolated S, composed S+1, ...), each under a wall bound (--bound);
@@ -60,9 +61,10 @@ def leftovers(run_dir: Path) -> list[str]:
     return sorted(set(out))
 
 
-def one(cpt: str, seed: int, mode: str, out: Path, bound: float) -> dict:
+def one(cpt: str, seed: int, mode: str, out: Path, bound: float, sets: list[str] = ()) -> dict:
     run_dir = out / f"{mode}-{seed}"
-    argv = [cpt, "launch", "--seed", str(seed), "--json", "--run-dir", str(run_dir)]
+    argv = [cpt, "launch", "--seed", str(seed), "--json", "--run-dir", str(run_dir),
+            *(x for kv in sets for x in ("--set", kv))]
     if mode == "isolated":
         argv.append("--isolated")
     t0 = time.monotonic()
@@ -100,6 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="runs/stress", help="folder for the run folders and summary.json")
     ap.add_argument("--bound", type=float, default=900.0, help="wall s after which a launch counts as hung")
     ap.add_argument("--cpt", default=str(Path(sys.executable).parent / "cpt"), help="the cpt executable")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario override for every launch, e.g. t_max=120: shorter missions, the same "
+                         "start and stop (repeatable)")
     a = ap.parse_args(argv)
     modes = [m for m in a.modes.split(",") if m]
     if not modes or set(modes) - {"composed", "isolated"}:
@@ -110,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     todo = [(s, m) for s in seeds(a.seeds) for m in modes]
     for i, (seed, mode) in enumerate(todo, 1):
-        row = one(a.cpt, seed, mode, out, a.bound)
+        row = one(a.cpt, seed, mode, out, a.bound, a.sets)
         rows.append(row)
         print(f"[{i}/{len(todo)}] seed {seed} {mode}: {'clean' if row['clean'] else 'NOT CLEAN'} "
               f"outcome={row['outcome']} wall={row['wall_s']} s stop={row['stop_s']} s"
@@ -119,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     stops = [r for r in rows if r["stop_s"] is not None]
     slowest = max(stops, key=lambda r: r["stop_s"], default=None)
     summary = {
-        "launches": len(rows), "by_mode": {m: sum(r["mode"] == m for r in rows) for m in modes},
+        "launches": len(rows), "sets": a.sets, "by_mode": {m: sum(r["mode"] == m for r in rows) for m in modes},
         "clean": sum(r["clean"] for r in rows), "hangs": sum(r["hang"] for r in rows),
         "teardown_stuck": sum("teardown_stuck" in r["faults"] for r in rows),
         "faults": sum(bool(r["faults"]) for r in rows), "nonzero_exit": sum(r["rc"] != 0 for r in rows),
