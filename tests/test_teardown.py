@@ -154,6 +154,12 @@ def test_a_stopped_node_leaves_the_graph_at_once_and_its_participant_is_hidden(r
         keeper = f"_cpt_participant_{node.pid}"
         wait_until(lambda: {"leaving", keeper} <= names(), "the node and its participant keeper in the graph",
                    procs=[node])
+        wait_until(lambda: watcher.get_publisher_names_and_types_by_node("leaving", "/"), "the node's publishers",
+                   procs=[node])
+        # the keeper has no endpoints (the process's announcements come in order: the keeper's first), so
+        # nothing of it lingers in a peer's topic graph for the lease once the process has ended
+        assert watcher.get_publisher_names_and_types_by_node(keeper, "/") == []
+        assert watcher.get_subscriber_names_and_types_by_node(keeper, "/") == []
         node.send_signal(signal.SIGINT)
         assert node.wait(timeout=DEADLINE_S) == 0, node.stderr.read()
         wait_until(lambda: "leaving" not in names(), "the stopped node gone from the graph")

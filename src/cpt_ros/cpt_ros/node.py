@@ -162,11 +162,17 @@ def keep_participant(context=None) -> Node | None:
     from rclpy.parameter import Parameter
 
     try:
-        return rclpy.create_node(f"_cpt_participant_{os.getpid()}", context=context, use_global_arguments=False,
+        node = rclpy.create_node(f"_cpt_participant_{os.getpid()}", context=context, use_global_arguments=False,
                                  enable_rosout=False, start_parameter_services=False,
                                  parameter_overrides=[Parameter("start_type_description_service", value=False)])
     except Exception:  # noqa: BLE001 - the ordinary shutdown is the fallback
         return None
+    # rclpy gives every node a /parameter_events publisher; the keeper sets no parameters, and its
+    # publisher would stay in peers' graphs for the lease (20 s) after the process ended
+    with contextlib.suppress(Exception):
+        node.destroy_publisher(node._parameter_event_publisher)
+        node._parameter_event_publisher = None
+    return node
 
 
 def end_node_process(code: int) -> None:
