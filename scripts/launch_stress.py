@@ -15,6 +15,7 @@ run folder must be gone and no process may still name its run folder. One line p
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -73,6 +74,13 @@ def one(cpt: str, seed: int, mode: str, out: Path, bound: float, sets: list[str]
     try:
         stdout, stderr = p.communicate(timeout=bound)
         row["hang"] = False
+    except KeyboardInterrupt:  # the run is being stopped: stop this launch as a user would, then say so
+        os.killpg(p.pid, signal.SIGINT)
+        try:
+            p.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+        raise
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
         stdout, stderr = p.communicate()
@@ -114,8 +122,17 @@ def main(argv: list[str] | None = None) -> int:
     load0, t0 = os.getloadavg(), time.monotonic()
     rows = []
     todo = [(s, m) for s in seeds(a.seeds) for m in modes]
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM stops the run as Ctrl-C does
+    with contextlib.suppress(ValueError):
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # even when started in the background
+    interrupted = False
     for i, (seed, mode) in enumerate(todo, 1):
-        row = one(a.cpt, seed, mode, out, a.bound, a.sets)
+        try:
+            row = one(a.cpt, seed, mode, out, a.bound, a.sets)
+        except KeyboardInterrupt:
+            interrupted = True
+            print(f"stopped after {len(rows)} of {len(todo)} launches; the summary covers those", file=sys.stderr)
+            break
         rows.append(row)
         print(f"[{i}/{len(todo)}] seed {seed} {mode}: {'clean' if row['clean'] else 'NOT CLEAN'} "
               f"outcome={row['outcome']} wall={row['wall_s']} s stop={row['stop_s']} s"
@@ -124,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     stops = [r for r in rows if r["stop_s"] is not None]
     slowest = max(stops, key=lambda r: r["stop_s"], default=None)
     summary = {
-        "launches": len(rows), "sets": a.sets, "by_mode": {m: sum(r["mode"] == m for r in rows) for m in modes},
+        "launches": len(rows), "planned": len(todo), "interrupted": interrupted, "sets": a.sets, "by_mode": {m: sum(r["mode"] == m for r in rows) for m in modes},
         "clean": sum(r["clean"] for r in rows), "hangs": sum(r["hang"] for r in rows),
         "teardown_stuck": sum("teardown_stuck" in r["faults"] for r in rows),
         "faults": sum(bool(r["faults"]) for r in rows), "nonzero_exit": sum(r["rc"] != 0 for r in rows),
@@ -139,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps({k: v for k, v in summary.items() if k != "not_clean"}))
+    if interrupted:
+        return 130
     return 0 if summary["clean"] == len(rows) else 1
 
 
