@@ -188,8 +188,17 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
     from cpt_behaviors.core.avoid_obstacle import AvoidObstacle
 
     wish = hasattr(AvoidObstacle, "notify_wanted")  # the lower layers' commands are an input too
+    from std_msgs.msg import String
+
+    from cpt_ros.matched import READY_TOPIC, expect_argv
+    from cpt_ros.qos import EVENTS
+    from cpt_ros.waits import ReadyLog
+
     p = spawn([procs.executable("cpt_avoid_obstacle_node"), "--ros-args", "-p", "lockstep:=true",
-               "-p", "lockstep_wait:=5.0", "-p", "lower_layers:=[find_plume]"])
+               "-p", "lockstep_wait:=5.0", "-p", "lower_layers:=[find_plume]",
+               *expect_argv({**{t: (1, 0) for t in ("nav/odom", "sensors/current", "sensors/fluorometer",
+                                                   "sonar/ranges", "cpt/guidance", "cpt/cmd/find_plume")},
+                             "cpt/cmd/avoid_obstacle": (0, 1)})])
     node = create_node("fake_sim", context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
@@ -206,6 +215,8 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
                                      lambda m: cmds.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
                                      qos),
             node.create_subscription(DiagnosticArray, "/diagnostics", diags, qos)]
+    ready = ReadyLog()
+    node.create_subscription(String, "/" + READY_TOPIC, ready, EVENTS)
 
     def step():
         ex.spin_once(timeout_sec=0.01)
@@ -213,6 +224,7 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
     wait_until(lambda: all(pub.get_subscription_count() > 0 for pub in pubs.values())
                and all(sub.get_publisher_count() > 0 for sub in subs), "the node's endpoints matched", step,
                procs=[p])
+    ready.wait(avoid, step, procs=[p])  # and its readers matched these writers: tick 1 is sent once
 
     def stamp(k):
         from builtin_interfaces.msg import Time

@@ -14,8 +14,9 @@ from rosgraph_msgs.msg import Clock
 
 from cpt_bringup import procs
 from cpt_interfaces.msg import GuidanceCommand
-from cpt_ros.qos import COMMANDS
-from cpt_ros.waits import DiagnosticsLog, wait_until
+from cpt_ros.matched import READY_TOPIC, expect_argv
+from cpt_ros.qos import COMMANDS, EVENTS
+from cpt_ros.waits import DiagnosticsLog, ReadyLog, wait_until
 from cpt_ros.wire import ns_to_stamp, quaternion_from_yaw
 
 pytestmark = pytest.mark.graph
@@ -35,6 +36,10 @@ class Probe:
         self.clock = self.node.create_publisher(Clock, "/clock", QOS)
         self.odom = self.node.create_publisher(Odometry, "/nav/odom", QOS)
         self.cmd = self.node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", COMMANDS)
+        from std_msgs.msg import String
+
+        self.ready = ReadyLog()
+        self.node.create_subscription(String, "/" + READY_TOPIC, self.ready, EVENTS)
 
     def step(self) -> None:
         self.ex.spin_once(timeout_sec=0.01)
@@ -45,11 +50,15 @@ class Probe:
         while time.monotonic() < end:
             self.step()
 
-    def matched(self, proc, pubs, subs) -> None:
-        """Wait until the probe's publishers ``pubs`` and subscriptions ``subs`` have matched the node's."""
+    def matched(self, proc, pubs, subs, node: str | None = None) -> None:
+        """Wait until the probe's publishers ``pubs`` and subscriptions ``subs`` have matched the node's
+        and, given the ``node`` (started with ``expect_argv``), until it says its readers have matched
+        the probe's writers: a test that sends one message, not a stream, needs both."""
         wait_until(lambda: all(pub.get_subscription_count() > 0 for pub in pubs)
                    and all(sub.get_publisher_count() > 0 for sub in subs),
                    "the node's endpoints matched the probe's", self.step, procs=[proc])
+        if node is not None:
+            self.ready.wait(node, self.step, procs=[proc])
 
     def tick(self, ns: int, yaw: float = 0.5) -> None:
         c = Clock()
@@ -84,9 +93,11 @@ def test_lockstep_arbiter_takes_its_tick_only_from_the_simulators_clock(ros_cont
     safe stop stamped in the future. Now the future stamp is rejected and the next real tick is answered
     by the behavior; a negative speed and a non-rotation quaternion are rejected and counted too."""
     p = spawn([procs.executable("cpt_arbiter_node"), "--ros-args", "-p", "inputs:=[find_plume]", "-p", "lockstep:=true",
-               "-p", "reliable_sensors:=true", "-p", "lockstep_guard:=1.0"])
+               "-p", "reliable_sensors:=true", "-p", "lockstep_guard:=1.0",
+               *expect_argv({"clock": (1, 0), "nav/odom": (1, 0), "cpt/cmd/find_plume": (1, 0),
+                             "cpt/guidance": (0, 1)})])
     pr = Probe(ros_context)
-    pr.matched(p, (pr.odom, pr.clock, pr.cmd), (pr.guidance_sub, pr.diag_sub))
+    pr.matched(p, (pr.odom, pr.clock, pr.cmd), (pr.guidance_sub, pr.diag_sub), node="cpt_arbiter")
     arbiter = "cpt_arbiter"
     k = 100 * S
     pr.tick(k)

@@ -64,16 +64,26 @@ def test_console_script_node_accepts_ros_args_remaps_and_params(ros_context, spa
 
     from cpt_interfaces.msg import Lcdp
 
+    from std_msgs.msg import String
+
+    from cpt_ros.matched import READY_TOPIC, expect_argv
+    from cpt_ros.qos import EVENTS
+    from cpt_ros.waits import ReadyLog
+
+    # the relay's own names, resolved by it through the remaps: its report says its reader matched
     spawn([procs.executable("cpt_relay_node"), "--ros-args", "-r", "__node:=renamed_relay",
            "-r", "in:=/remapped/a", "-r", "out:=/remapped/b",
-           "-p", "message_type:=cpt_interfaces/msg/Lcdp", "-p", "depth:=1"])
+           "-p", "message_type:=cpt_interfaces/msg/Lcdp", "-p", "depth:=1", *expect_argv({"in": (1, 0)})])
     node = create_node("cpt_test_probe", context=ros_context)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(Lcdp, "/remapped/a", qos)
     got = []
     relay = node.create_subscription(Lcdp, "/remapped/b", got.append, qos)
+    ready = ReadyLog()
+    node.create_subscription(String, "/" + READY_TOPIC, ready, EVENTS)
     _spin_until(node, ros_context, lambda: "renamed_relay" in node.get_node_names()
-                and pub.get_subscription_count() > 0 and relay.get_publisher_count() > 0, "the renamed relay matched")
+                and pub.get_subscription_count() > 0 and relay.get_publisher_count() > 0
+                and ready.ready("renamed_relay"), "the renamed relay matched")
     msg = Lcdp()
     msg.point.x = 7.5
     pub.publish(msg)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cpt_ros.waits import DiagnosticsLog, wait_until
+from cpt_ros.waits import DiagnosticsLog, ReadyLog, wait_until
 from cpt_sim.core.camera import CameraParams, SceneObject, camera_info, render
 
 CAM = CameraParams(altitude=2.0, tilt=0.2)
@@ -30,14 +30,20 @@ class Harness:
         from rclpy.node import Node
         from sensor_msgs.msg import Image
 
+        from std_msgs.msg import String
+
         from cpt_interfaces.msg import SourceVerification
-        from cpt_ros.qos import RELIABLE
+        from cpt_ros.matched import READY_TOPIC
+        from cpt_ros.qos import EVENTS, RELIABLE
 
         self.node = Node("verification_test", context=ctx)
         self.pub = self.node.create_publisher(Image, "/camera/image_raw", RELIABLE)
         self.verdicts, self.masks = [], []
-        self.node.create_subscription(SourceVerification, "/cpt/verification", self.verdicts.append, RELIABLE)
-        self.node.create_subscription(Image, "/cpt/verification/mask", self.masks.append, RELIABLE)
+        self.subs = [
+            self.node.create_subscription(SourceVerification, "/cpt/verification", self.verdicts.append, RELIABLE),
+            self.node.create_subscription(Image, "/cpt/verification/mask", self.masks.append, RELIABLE)]
+        self.ready = ReadyLog()
+        self.node.create_subscription(String, "/" + READY_TOPIC, self.ready, EVENTS)
         self.exe = SingleThreadedExecutor(context=ctx)
         self.exe.add_node(self.node)
 
@@ -45,9 +51,11 @@ class Harness:
         self.exe.spin_once(timeout_sec=0.05)
 
     def connect(self, proc) -> None:
-        wait_until(lambda: self.pub.get_subscription_count() > 0
-                   and all(s.get_publisher_count() > 0 for s in self.node.subscriptions),
-                   "the verification node matched", self.step, procs=[proc])
+        """Both ways matched: this node's readers see the node's writers, and the node reports that its
+        reader has matched this writer (what this writer seeing it does not say)."""
+        wait_until(lambda: all(s.get_publisher_count() > 0 for s in self.subs),
+                   "the verification node's writers matched", self.step, procs=[proc])
+        self.ready.wait("cpt_source_verification", self.step, procs=[proc])
 
     def send(self, msg, proc, expect: int) -> None:
         n = len(self.verdicts)
@@ -61,7 +69,11 @@ class Harness:
 def node_proc(spawn):
     from cpt_bringup import procs
 
-    return spawn([procs.executable("cpt_source_verification_node"), "--ros-args", "-p", "reliable:=true"])
+    from cpt_ros.matched import expect_argv
+
+    return spawn([procs.executable("cpt_source_verification_node"), "--ros-args", "-p", "reliable:=true",
+                  *expect_argv({"camera/image_raw": (1, 0), "cpt/verification": (0, 1),
+                                "cpt/verification/mask": (0, 1)})])
 
 
 def test_node_verifies_a_frame_with_the_source_and_rejects_one_without(ros_context, node_proc, frames):

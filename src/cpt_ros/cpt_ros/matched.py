@@ -21,7 +21,8 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-__all__ = ["EXPECT_PARAMETER", "READY_TOPIC", "ReadyReport", "attach", "format_table", "parse_table", "shortfalls"]
+__all__ = ["EXPECT_PARAMETER", "READY_TOPIC", "ReadyReport", "attach", "expect_argv", "format_table", "parse_table",
+           "shortfalls"]
 
 #: the parameter a launcher sets on every node it starts
 EXPECT_PARAMETER = "expect_matched"
@@ -34,6 +35,12 @@ CHECK_PERIOD_S = 0.05
 def format_table(topics: dict[str, tuple[int, int]]) -> list[str]:
     """``{relative topic: (writers, readers)}`` -> the ``expect_matched`` entries."""
     return [f"{t}={w}:{r}" for t, (w, r) in sorted(topics.items())]
+
+
+def expect_argv(topics: dict[str, tuple[int, int]]) -> list[str]:
+    """``--ros-args`` words giving a node started by hand (a test, a script) its expected matches
+    ``{relative topic: (writers, readers)}``, so it reports on ``cpt/ready`` as under ``cpt launch``."""
+    return ["-p", f"{EXPECT_PARAMETER}:={json.dumps(format_table(topics))}"]
 
 
 def parse_table(entries: list[str]) -> dict[str, tuple[int, int]]:

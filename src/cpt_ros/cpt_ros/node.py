@@ -143,6 +143,15 @@ def teardown_watchdog() -> Iterator[None]:
             faulthandler.cancel_dump_traceback_later()
 
 
+def dump_stacks_on_signal() -> None:
+    """On ``DUMP_SIGNAL`` (what the launcher sends a process still running after its stop deadlines)
+    write every thread's stack to stderr, the process's log, from C: even a main thread blocked in a
+    DDS call answers. No-op without a real stderr or off the main thread (run in-process)."""
+    if threading.current_thread() is threading.main_thread():
+        with contextlib.suppress(OSError, ValueError, AttributeError, RuntimeError):
+            faulthandler.register(DUMP_SIGNAL, all_threads=True)
+
+
 def keep_participant(context=None) -> Node | None:
     """A hidden node with no endpoints that holds this process's DDS participant until the process
     ends (``end_node_process``); None if it cannot be made (the process then shuts down as usual).
@@ -204,6 +213,8 @@ def ros_session(own: bool | None = None, **init_kwargs) -> Iterator[list[Node]]:
     (``teardown_watchdog``); inside another program the context is shut down as usual."""
     discovery.init(**init_kwargs)
     keeper = keep_participant() if (node_options.own_command_line() if own is None else own) else None
+    if keeper is not None:
+        dump_stacks_on_signal()
     nodes: list[Node] = []
     try:
         yield nodes
@@ -308,8 +319,7 @@ def run_nodes(entries: list[NodeEntry], args=None, end_process: bool | None = No
     STOP.signum = None
     one_blas_thread()
     if threading.current_thread() is threading.main_thread():
-        with contextlib.suppress(OSError, ValueError, AttributeError):  # no stderr file (run in-process)
-            faulthandler.register(DUMP_SIGNAL, all_threads=True)
+        dump_stacks_on_signal()
         for s in STOP_SIGNALS:
             signal.signal(s, STOP)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal pending since start-up lands here

@@ -87,11 +87,13 @@ class Recorder:
         return added
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        if self.writer.closed:  # spun again after close (in-process use): the bag is complete
+            return
         self.writer.write(topic, data, self.node.get_clock().now().nanoseconds)
         self.received += 1
 
     def close(self) -> None:
-        for sub in self._subs.values():
-            self.node.destroy_subscription(sub)
-        self._subs.clear()
+        """Write the bag's summary. The subscriptions stay: no callback runs once the spin has ended, and
+        they go with the node (``cpt_ros.node.ros_session``, under its teardown watchdog), so a DDS call
+        that hangs there never costs the bag."""
         self.writer.close()

@@ -72,23 +72,23 @@ class RecorderNode(Node):
         self.get_logger().info(f"closed {self.writer.path}: {self.writer.message_count} messages")
 
 
-class _Stop(Exception):
-    pass
-
-
-def _raise_stop(signum, frame):
-    raise _Stop
-
-
 def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -> None:
     """Spin until SIGINT/SIGTERM (or ``duration`` s of wall time), leaving the node to close cleanly.
 
+    The signal is only noted (``cpt_ros.node.STOP``, as in every node process) and the loop ends at
+    its next check, at most one 0.1 s spin later: an exception raised from the handler would stop a
+    callback half-way through writing a record to the bag.
     ``on_spin(elapsed_s)`` is called after every spin (a progress report)."""
+    import threading
     import time
 
     from rclpy.executors import SingleThreadedExecutor
 
-    old = {s: signal.signal(s, _raise_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    from cpt_ros.node import STOP, STOP_SIGNALS
+
+    main = threading.current_thread() is threading.main_thread()
+    STOP.signum = None
+    old = {s: signal.signal(s, STOP) for s in STOP_SIGNALS} if main else {}
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     t0 = time.monotonic()
@@ -96,12 +96,14 @@ def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -
     try:
         # cpt launch starts its nodes with both blocked (cpt_bringup.procs.popen_node): one pending
         # since start-up lands here, where it closes the bag cleanly
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-        while rclpy.ok(context=node.context) and (t_end is None or time.monotonic() < t_end):
+        if main:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, set(STOP_SIGNALS))
+        while (STOP.signum is None and rclpy.ok(context=node.context)
+               and (t_end is None or time.monotonic() < t_end)):
             executor.spin_once(timeout_sec=0.1)
             if on_spin is not None:
                 on_spin(time.monotonic() - t0)
-    except (_Stop, KeyboardInterrupt):
+    except KeyboardInterrupt:  # in-process, a ^C before the handler was in place
         pass
     finally:
         for s, h in old.items():
