@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from cpt_ros.waits import DiagnosticsLog, Lines, wait_until
+from cpt_ros.waits import DiagnosticsLog, Lines, ReadyLog, wait_until
 
 
 def test_wait_until_returns_the_conditions_value_once_it_holds():
@@ -58,3 +58,29 @@ def test_lines_are_read_as_they_come_and_all_of_them_once_the_stream_ends():
     p.stdin.close()
     p.wait()
     assert out.all() == "up\nbye\n"
+
+
+def test_ready_log_says_a_node_is_ready_only_once_its_latest_report_is_empty():
+    import json
+
+    from cpt_ros.matched import EXPECT_PARAMETER, expect_argv, parse_table
+
+    log = ReadyLog()
+
+    def report(node, short):
+        log(SimpleNamespace(data=json.dumps({"node": node, "short": short})))
+
+    assert log.of("cpt_arbiter") is None and not log.ready("cpt_arbiter")
+    report("/cpt_arbiter", ["/clock: 0/1 writers matched"])
+    report("/auv1/cpt_find_plume", [])
+    assert not log.ready("cpt_arbiter") and log.of("cpt_arbiter") == ["/clock: 0/1 writers matched"]
+    assert log.ready("cpt_find_plume") and not log.ready("find_plume")  # the last part, not a substring
+    with pytest.raises(AssertionError, match=r"cpt_arbiter's expected endpoints matched.*0/1 writers"):
+        log.wait("cpt_arbiter", deadline_s=0.05)
+    report("/cpt_arbiter", [])
+    log.wait("cpt_arbiter", deadline_s=0.05)
+    # what a node started by hand is given: the launcher's parameter, in --ros-args form
+    flag, value = expect_argv({"nav/odom": (1, 0), "cpt/guidance": (0, 1)})
+    name, _, entries = value.partition(":=")
+    assert flag == "-p" and name == EXPECT_PARAMETER
+    assert parse_table(json.loads(entries)) == {"nav/odom": (1, 0), "cpt/guidance": (0, 1)}
