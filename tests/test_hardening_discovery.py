@@ -234,4 +234,8 @@ def test_child_and_in_process_settings_are_one_rule(monkeypatch):
     monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
     assert discovery.env(7)[discovery.RANGE_VAR] == "LOCALHOST" and discovery.env(7)["ROS_DOMAIN_ID"] == "7"
     monkeypatch.setenv(discovery.RANGE_VAR, "SUBNET")
-    assert discovery.env()[discovery.RANGE_VAR] == "SUBNET" and discovery.settings() == {}
+    monkeypatch.delenv(discovery.PROFILES_VAR, raising=False)
+    assert discovery.env()[discovery.RANGE_VAR] == "SUBNET"
+    assert discovery.settings() == {discovery.PROFILES_VAR: str(discovery.PROFILE)} and discovery.PROFILE.is_file()
+    monkeypatch.setenv(discovery.PROFILES_VAR, "/elsewhere/my_profiles.xml")  # the user's own profiles: kept
+    assert discovery.settings() == {} and discovery.env()[discovery.PROFILES_VAR] == "/elsewhere/my_profiles.xml"

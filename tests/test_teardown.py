@@ -213,3 +213,34 @@ def test_a_teardown_within_its_limit_leaves_no_watchdog_behind():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=20)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "alive"
+
+
+def _shm_mapped(pid: int) -> set[str]:
+    with open(f"/proc/{pid}/maps") as fh:
+        return {line.split()[-1] for line in fh if "/dev/shm/fastrtps" in line}
+
+
+def test_node_processes_exchange_data_off_shared_memory_and_leave_no_segment_behind(tmp_path, ros_domain):
+    """Two node processes that have matched each other both ways (data flowing between them) map no
+    Fast DDS shared-memory port, theirs or the other's: cpt's profile (``discovery.PROFILE``) puts user
+    data on UDP, where a process that ends abruptly leaves nothing shared behind. The one segment Fast
+    DDS still creates per process is unlinked at its end (``remove_own_shm_segments``). Without the
+    profile (a user's own file named) each maps ports and the other's segment: the check can fail."""
+    ready = {n: tmp_path / f"{n}.matched" for n in ("a", "b")}
+    nodes = [_start(n, ros_domain, ready[n]) for n in ready]
+    try:
+        wait_until(lambda: all(f.exists() for f in ready.values()), "the two nodes matched each other", procs=nodes)
+        mapped = {p.pid: _shm_mapped(p.pid) for p in nodes}
+        for p in nodes:
+            p.send_signal(signal.SIGINT)
+            assert p.wait(timeout=DEADLINE_S) == 0, p.stderr.read()
+    finally:
+        for p in nodes:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    for pid, paths in mapped.items():
+        assert not [p for p in paths if "fastrtps_port" in p], f"process {pid} maps shared-memory ports: {paths}"
+        assert len(paths) == 1, f"process {pid} maps another's segment or none of its own: {paths}"
+        assert not [p for p in paths if os.path.exists(p) or os.path.exists(p + "_el")], \
+            f"process {pid} left its segment in /dev/shm: {paths}"

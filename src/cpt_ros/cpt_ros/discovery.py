@@ -9,6 +9,10 @@ group or sends a packet outside loopback unless asked (Fast DDS still binds its 
 to a vehicle's network, or ``ROS_STATIC_PEERS=<addresses>`` (with cpt's LOCALHOST range) reaches only
 those hosts (README, "On a real vehicle").
 
+The same settings carry cpt's Fast DDS participant profile (``PROFILE``: user data over UDPv4, not
+shared memory, as a cpt process ends without destroying its participant; the file says why), unless
+the user names a profiles file of their own (``FASTRTPS_DEFAULT_PROFILES_FILE``).
+
 Two forms of the one rule: :func:`env` for a child process, :func:`init` for an in-process context.
 """
 
@@ -16,22 +20,31 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from pathlib import Path
 
-__all__ = ["DEFAULT_RANGE", "NO_DDS_VAR", "RANGE_VAR", "env", "init", "settings"]
+__all__ = ["DEFAULT_RANGE", "NO_DDS_VAR", "PROFILE", "PROFILES_VAR", "RANGE_VAR", "env", "init", "settings"]
 
 RANGE_VAR = "ROS_AUTOMATIC_DISCOVERY_RANGE"
 #: cpt's default: discovery on this host only
 DEFAULT_RANGE = "LOCALHOST"
 _DOMAIN_VAR = "ROS_DOMAIN_ID"
+#: the variable Fast DDS 2.x reads its default XML profiles from (at the first participant of a process)
+PROFILES_VAR = "FASTRTPS_DEFAULT_PROFILES_FILE"
+#: cpt's profile: user data over UDPv4 only (why: in the file)
+PROFILE = Path(__file__).with_name("fastdds_profile.xml")
 
 
 def settings(base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The discovery variables cpt adds to ``base`` (default ``os.environ``): the range, unless the user set
-    one; an explicit ``ROS_LOCALHOST_ONLY`` (deprecated, still honoured by rcl) is the user's choice too."""
+    """The variables cpt adds to ``base`` (default ``os.environ``): the range, unless the user set
+    one (an explicit ``ROS_LOCALHOST_ONLY``, deprecated, still honoured by rcl, is the user's choice
+    too), and cpt's Fast DDS profile, unless the user named a profiles file."""
     base = os.environ if base is None else base
-    if base.get(RANGE_VAR) or base.get("ROS_LOCALHOST_ONLY"):
-        return {}
-    return {RANGE_VAR: DEFAULT_RANGE}
+    out = {}
+    if not (base.get(RANGE_VAR) or base.get("ROS_LOCALHOST_ONLY")):
+        out[RANGE_VAR] = DEFAULT_RANGE
+    if not base.get(PROFILES_VAR):
+        out[PROFILES_VAR] = str(PROFILE)
+    return out
 
 
 def env(domain: int | None = None, base: Mapping[str, str] | None = None) -> dict[str, str]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import os
+import re
 import signal
 import sys
 import threading
@@ -196,7 +197,34 @@ def end_node_process(code: int) -> None:
         import ctypes
 
         ctypes.CDLL(None).fflush(None)
+    remove_own_shm_segments()
     os._exit(int(code) & 0xFF)
+
+
+#: a Fast DDS shared-memory segment of a participant (its ``_el`` file is the segment's lock)
+_SHM_SEGMENT = re.compile(r"^/dev/shm/fastrtps_[0-9a-f]{16}$")
+
+
+def remove_own_shm_segments() -> list[str]:
+    """Unlink the Fast DDS shared-memory segments this process has mapped and created, as
+    ``DomainParticipant`` destruction would: a process that ends without destroying its participant
+    otherwise leaves each (about 0.5 MB of RAM) in /dev/shm until the machine restarts — 1664 of
+    them, 0.9 GB, after a day of tests. Only segments whose lock file this process holds are its own.
+    cpt's profile keeps user data off shared memory (``cpt_ros.discovery.PROFILE``), so no peer
+    reads from them; the mappings stay valid to the ``os._exit`` that follows. The paths removed."""
+    removed = []
+    try:
+        with open("/proc/self/maps") as fh:
+            paths = {line.split()[-1] for line in fh if "/dev/shm/fastrtps_" in line}
+        held = {os.path.realpath(os.path.join("/proc/self/fd", fd)) for fd in os.listdir("/proc/self/fd")}
+    except OSError:
+        return removed
+    for path in sorted(p for p in paths if _SHM_SEGMENT.match(p) and p + "_el" in held):
+        for name in (path, path + "_el"):
+            with contextlib.suppress(OSError):
+                os.unlink(name)
+                removed.append(name)
+    return removed
 
 
 #: participants this process holds to its end (``ros_session`` on a command's own command line)
