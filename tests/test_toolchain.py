@@ -61,11 +61,9 @@ def test_each_message_type_crosses_processes_through_fast_dds(ros_context, spawn
 def test_console_script_node_accepts_ros_args_remaps_and_params(ros_context, spawn):
     """cpt_relay_node under `--ros-args -r ... -p ...` behaves exactly as `ros2 run` would make it."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-    from cpt_interfaces.msg import Lcdp
-
     from std_msgs.msg import String
 
+    from cpt_interfaces.msg import Lcdp
     from cpt_ros.matched import READY_TOPIC, expect_argv
     from cpt_ros.qos import EVENTS
     from cpt_ros.waits import ReadyLog

@@ -29,7 +29,6 @@ class Harness:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from sensor_msgs.msg import Image
-
         from std_msgs.msg import String
 
         from cpt_interfaces.msg import SourceVerification
@@ -68,7 +67,6 @@ class Harness:
 @pytest.fixture
 def node_proc(spawn):
     from cpt_bringup import procs
-
     from cpt_ros.matched import expect_argv
 
     return spawn([procs.executable("cpt_source_verification_node"), "--ros-args", "-p", "reliable:=true",
