@@ -188,11 +188,7 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
     from cpt_behaviors.core.avoid_obstacle import AvoidObstacle
 
     wish = hasattr(AvoidObstacle, "notify_wanted")  # the lower layers' commands are an input too
-    from std_msgs.msg import String
-
-    from cpt_ros.matched import READY_TOPIC, expect_argv
-    from cpt_ros.qos import EVENTS
-    from cpt_ros.waits import ReadyLog
+    from cpt_ros.matched import ReadyLog, expect_argv
 
     p = spawn([procs.executable("cpt_avoid_obstacle_node"), "--ros-args", "-p", "lockstep:=true",
                "-p", "lockstep_wait:=5.0", "-p", "lower_layers:=[find_plume]",
@@ -215,8 +211,7 @@ def test_avoid_node_counts_bad_scans_keeps_commanding_and_gates_on_the_previous_
                                      lambda m: cmds.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
                                      qos),
             node.create_subscription(DiagnosticArray, "/diagnostics", diags, qos)]
-    ready = ReadyLog()
-    node.create_subscription(String, "/" + READY_TOPIC, ready, EVENTS)
+    ready = ReadyLog.subscribe(node)
 
     def step():
         ex.spin_once(timeout_sec=0.01)

@@ -14,9 +14,9 @@ from rosgraph_msgs.msg import Clock
 
 from cpt_bringup import procs
 from cpt_interfaces.msg import GuidanceCommand
-from cpt_ros.matched import READY_TOPIC, expect_argv
-from cpt_ros.qos import COMMANDS, EVENTS
-from cpt_ros.waits import DiagnosticsLog, ReadyLog, wait_until
+from cpt_ros.matched import ReadyLog, expect_argv
+from cpt_ros.qos import COMMANDS
+from cpt_ros.waits import DiagnosticsLog, wait_until
 from cpt_ros.wire import ns_to_stamp, quaternion_from_yaw
 
 pytestmark = pytest.mark.graph
@@ -36,10 +36,7 @@ class Probe:
         self.clock = self.node.create_publisher(Clock, "/clock", QOS)
         self.odom = self.node.create_publisher(Odometry, "/nav/odom", QOS)
         self.cmd = self.node.create_publisher(GuidanceCommand, "/cpt/cmd/find_plume", COMMANDS)
-        from std_msgs.msg import String
-
-        self.ready = ReadyLog()
-        self.node.create_subscription(String, "/" + READY_TOPIC, self.ready, EVENTS)
+        self.ready = ReadyLog.subscribe(self.node)
 
     def step(self) -> None:
         self.ex.spin_once(timeout_sec=0.01)

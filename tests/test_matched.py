@@ -57,7 +57,7 @@ def test_a_reader_reports_its_match_or_names_the_qos_that_prevents_it(reader_qos
     try:
         if matches:
             _spin_until(ex, lambda: report.ready, "the reader matched its writer")
-            _spin_until(obs.executor, lambda: obs.ready.get("/matched_reader") == [] and not obs.missing(
+            _spin_until(obs.executor, lambda: obs.ready.ready("/matched_reader") and not obs.missing(
                 ["matched_reader"], {}), "the launcher got the report")
             assert _wait_up(_NoProcesses(), obs, ["matched_reader"], {}, 0.0, ros_domain) >= 0.0
         else:
@@ -65,7 +65,7 @@ def test_a_reader_reports_its_match_or_names_the_qos_that_prevents_it(reader_qos
                         "the reader discovered its writer's QoS")
             assert report.last == ["/matched/t: 0/1 writers matched (incompatible QoS with /matched_writer: "
                                    "ERROR: Volatile publisher and transient local subscription)"], report.last
-            _spin_until(obs.executor, lambda: obs.ready.get("/matched_reader") == report.last and not obs.missing(
+            _spin_until(obs.executor, lambda: obs.ready.of("/matched_reader") == report.last and not obs.missing(
                 ["matched_reader"], {}), "the launcher got the report")
             with pytest.raises(CptError) as err:
                 _wait_up(_NoProcesses(), obs, ["matched_reader"], {}, 0.0, ros_domain)

@@ -61,12 +61,9 @@ def test_each_message_type_crosses_processes_through_fast_dds(ros_context, spawn
 def test_console_script_node_accepts_ros_args_remaps_and_params(ros_context, spawn):
     """cpt_relay_node under `--ros-args -r ... -p ...` behaves exactly as `ros2 run` would make it."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from std_msgs.msg import String
 
     from cpt_interfaces.msg import Lcdp
-    from cpt_ros.matched import READY_TOPIC, expect_argv
-    from cpt_ros.qos import EVENTS
-    from cpt_ros.waits import ReadyLog
+    from cpt_ros.matched import ReadyLog, expect_argv
 
     # the relay's own names, resolved by it through the remaps: its report says its reader matched
     spawn([procs.executable("cpt_relay_node"), "--ros-args", "-r", "__node:=renamed_relay",
@@ -77,8 +74,7 @@ def test_console_script_node_accepts_ros_args_remaps_and_params(ros_context, spa
     pub = node.create_publisher(Lcdp, "/remapped/a", qos)
     got = []
     relay = node.create_subscription(Lcdp, "/remapped/b", got.append, qos)
-    ready = ReadyLog()
-    node.create_subscription(String, "/" + READY_TOPIC, ready, EVENTS)
+    ready = ReadyLog.subscribe(node)
     _spin_until(node, ros_context, lambda: "renamed_relay" in node.get_node_names()
                 and pub.get_subscription_count() > 0 and relay.get_publisher_count() > 0
                 and ready.ready("renamed_relay"), "the renamed relay matched")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cpt_ros.waits import DiagnosticsLog, ReadyLog, wait_until
+from cpt_ros.waits import DiagnosticsLog, wait_until
 from cpt_sim.core.camera import CameraParams, SceneObject, camera_info, render
 
 CAM = CameraParams(altitude=2.0, tilt=0.2)
@@ -29,11 +29,10 @@ class Harness:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from sensor_msgs.msg import Image
-        from std_msgs.msg import String
 
         from cpt_interfaces.msg import SourceVerification
-        from cpt_ros.matched import READY_TOPIC
-        from cpt_ros.qos import EVENTS, RELIABLE
+        from cpt_ros.matched import ReadyLog
+        from cpt_ros.qos import RELIABLE
 
         self.node = Node("verification_test", context=ctx)
         self.pub = self.node.create_publisher(Image, "/camera/image_raw", RELIABLE)
@@ -41,8 +40,7 @@ class Harness:
         self.subs = [
             self.node.create_subscription(SourceVerification, "/cpt/verification", self.verdicts.append, RELIABLE),
             self.node.create_subscription(Image, "/cpt/verification/mask", self.masks.append, RELIABLE)]
-        self.ready = ReadyLog()
-        self.node.create_subscription(String, "/" + READY_TOPIC, self.ready, EVENTS)
+        self.ready = ReadyLog.subscribe(self.node)
         self.exe = SingleThreadedExecutor(context=ctx)
         self.exe.add_node(self.node)
 

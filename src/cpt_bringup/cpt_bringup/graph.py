@@ -39,7 +39,7 @@ from cpt_bringup.core import layers as L
 from cpt_bringup.core import params as P
 from cpt_bringup.errors import CptError
 from cpt_ros import topics as T
-from cpt_ros.matched import EXPECT_PARAMETER, READY_TOPIC, format_table
+from cpt_ros.matched import EXPECT_PARAMETER, READY_TOPIC, ReadyLog, format_table
 from cpt_ros.node_options import EXECUTOR_ENV, TEARDOWN_LIMIT_S, TEARDOWN_SIGNAL
 from cpt_ros.types import IoParams
 
@@ -480,8 +480,7 @@ class Observer:
         self.result: dict | None = None
         self.start_pub = self.node.create_publisher(Empty, T.SIM_START, LATCHED)
         self.node.create_subscription(String, T.MISSION_RESULT, self._on_result, LATCHED)
-        self.ready: dict[str, list[str]] = {}  # node (fully qualified) -> its endpoints not matched yet
-        self.node.create_subscription(String, READY_TOPIC, self._on_ready, EVENTS)
+        self.ready = ReadyLog.subscribe(self.node)  # each node's endpoints not matched yet
         self._Empty, self._String = Empty, String
         self.declared_msg = None
         self.complete_ns: int | None = None
@@ -574,20 +573,13 @@ class Observer:
                 if kv.key.endswith(" rate") and kv.value and kv.value not in self.notes:
                     self.notes.append(kv.value)
 
-    def _on_ready(self, msg) -> None:
-        try:
-            report = json.loads(msg.data)
-            self.ready[str(report["node"])] = [str(x) for x in report["short"]]
-        except (json.JSONDecodeError, KeyError, TypeError):
-            pass
-
     def unmatched(self, node_names: list[str]) -> list[str]:
         """What the nodes' reports on cpt/ready say is not matched yet, a phrase per endpoint ("cpt_arbiter:
         /cpt/cmd/find_plume: 0/1 writers matched"), and the nodes with no report yet."""
         out = []
         for n in node_names:
             fq = f"{self.namespace.rstrip('/')}/{n}"
-            short = self.ready.get(fq)
+            short = self.ready.short.get(fq)
             out += [f"{n}: no report on {READY_TOPIC} yet"] if short is None else [f"{n}: {x}" for x in short]
         return out
 

@@ -21,8 +21,8 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-__all__ = ["EXPECT_PARAMETER", "READY_TOPIC", "ReadyReport", "attach", "expect_argv", "format_table", "parse_table",
-           "shortfalls"]
+__all__ = ["EXPECT_PARAMETER", "READY_TOPIC", "ReadyLog", "ReadyReport", "attach", "expect_argv", "format_table",
+           "parse_table", "shortfalls"]
 
 #: the parameter a launcher sets on every node it starts
 EXPECT_PARAMETER = "expect_matched"
@@ -160,6 +160,50 @@ class ReadyReport:
                                                            "short": now})))
         if not now:
             self.timer.cancel()
+
+
+class ReadyLog:
+    """The reader of the ``ReadyReport``s on ``cpt/ready``: each node's latest report of its own
+    endpoints not matched yet (a malformed report is no report). The launcher waits on it before a
+    mission starts; a test that sends one message into a node process does too (``wait``): the
+    test's writer seeing the node's reader (``get_subscription_count``) says nothing of the reader
+    having matched the writer, and a reliable volatile reader drops what came before its match."""
+
+    def __init__(self) -> None:
+        self.short: dict[str, list[str]] = {}
+
+    @classmethod
+    def subscribe(cls, node) -> ReadyLog:
+        """A log fed by a subscription of ``node`` to its (relative) ``cpt/ready``."""
+        from std_msgs.msg import String
+
+        from cpt_ros.qos import EVENTS
+
+        log = cls()
+        node.create_subscription(String, READY_TOPIC, log, EVENTS)
+        return log
+
+    def __call__(self, msg) -> None:
+        try:
+            report = json.loads(msg.data)
+            self.short[str(report["node"])] = [str(x) for x in report["short"]]
+        except (json.JSONDecodeError, KeyError, TypeError):
+            pass
+
+    def of(self, node: str) -> list[str] | None:
+        """What ``node`` (fully qualified, or its last part) last said is short; None before any report."""
+        name = node if node in self.short else next((n for n in self.short if n.endswith("/" + node)), None)
+        return None if name is None else list(self.short[name])
+
+    def ready(self, node: str) -> bool:
+        return self.of(node) == []
+
+    def wait(self, node: str, step=None, **kw) -> None:
+        """``cpt_ros.waits.wait_until`` ``ready(node)``."""
+        from cpt_ros.waits import wait_until
+
+        wait_until(lambda: self.ready(node), f"{node}'s expected endpoints matched", step,
+                   detail=lambda: self.of(node) or "no report yet", **kw)
 
 
 def attach(node, require_readers: bool = False) -> ReadyReport | None:

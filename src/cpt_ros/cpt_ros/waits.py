@@ -13,14 +13,13 @@ helper serves an rclpy executor, a child's log file and a scheduler file alike.
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
-__all__ = ["DEADLINE_S", "POLL_S", "DiagnosticsLog", "Lines", "ReadyLog", "wait_until"]
+__all__ = ["DEADLINE_S", "POLL_S", "DiagnosticsLog", "Lines", "wait_until"]
 
 #: s a wait may take before it fails: far beyond what any awaited event takes on an idle machine
 #: (discovery, a match, a diagnostics period: about a second), so only an event that never comes fails
@@ -104,37 +103,6 @@ class DiagnosticsLog:
         wait_until(lambda: self.reached(node, counts), f"{node}'s diagnostics counting {counts}", step,
                    detail=lambda: self.of(node), **kw)
         return self.of(node)
-
-
-class ReadyLog:
-    """The callback of a ``cpt/ready`` subscription (``cpt_ros.matched``, ``qos.EVENTS``): each node's
-    latest report of its own endpoints not matched yet.
-
-    A test's writer seeing the node's reader (``get_subscription_count``) says nothing of the node's
-    reader having matched the writer, and a reliable volatile reader drops what came before its match;
-    only the node knows. So a test that publishes into a node process starts it with the matches it
-    expects (``cpt_ros.matched.expect_argv``) and waits for ``ready(node)`` before its first message.
-    """
-
-    def __init__(self) -> None:
-        self.short: dict[str, list[str]] = {}
-
-    def __call__(self, msg) -> None:
-        report = json.loads(msg.data)
-        self.short[str(report["node"])] = [str(x) for x in report["short"]]
-
-    def of(self, node: str) -> list[str] | None:
-        """What ``node`` (fully qualified, or its last part) last said is short; None before any report."""
-        name = next((n for n in self.short if n == node or n.endswith("/" + node)), None)
-        return None if name is None else list(self.short[name])
-
-    def ready(self, node: str) -> bool:
-        return self.of(node) == []
-
-    def wait(self, node: str, step: Callable[[], Any] | None = None, **kw) -> None:
-        """``wait_until`` ``ready(node)``."""
-        wait_until(lambda: self.ready(node), f"{node}'s expected endpoints matched", step,
-                   detail=lambda: self.of(node) or "no report yet", **kw)
 
 
 class Lines:

@@ -8,7 +8,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from cpt_ros.waits import DiagnosticsLog, Lines, ReadyLog, wait_until
+from cpt_ros.matched import ReadyLog
+from cpt_ros.waits import DiagnosticsLog, Lines, wait_until
 
 
 def test_wait_until_returns_the_conditions_value_once_it_holds():
