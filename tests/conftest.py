@@ -160,12 +160,9 @@ def ros_context(ros_domain):
 def pytest_unconfigure(config):
     """End the run without destroying the session's ROS context (``_SessionRos`` says why)."""
     if _session:
-        import sys
+        from cpt_ros.node import end_node_process
 
-        for stream in (sys.stdout, sys.stderr):
-            with contextlib.suppress(Exception):
-                stream.flush()
-        os._exit(int(getattr(config, "_cpt_exitstatus", 0)))
+        end_node_process(int(getattr(config, "_cpt_exitstatus", 0)))  # flushed, its SHM segment unlinked
 
 
 def pytest_sessionfinish(session, exitstatus):
