@@ -41,8 +41,8 @@ run: setup
 check: setup
 	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 -m "not graph" tests src
 
-# Both cores: the DDS tier on one pytest-xdist worker, one test at a time (conftest.py groups it),
-# the ROS-free tests on both.
+# Both cores: each graph module on one pytest-xdist worker (conftest.py groups it), two modules side by
+# side on domains of their own; the graph modules and slow batches first, the short tests fill in.
 test: setup
 	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 --dist loadgroup tests src
 

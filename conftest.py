@@ -20,10 +20,15 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if DDS_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.graph)
-        if item.get_closest_marker("graph") is not None:
-            # with pytest-xdist (`make test`: -n 2 --dist loadgroup) the DDS tier runs on one worker, one
-            # test after another as a user's graphs run, while the ROS-free tests share both workers
-            item.add_marker(pytest.mark.xdist_group("graph"))
+        if item.get_closest_marker("graph") is not None and item.get_closest_marker("xdist_group") is None:
+            # with pytest-xdist (`make test`: -n 2 --dist loadgroup) a graph module runs on one worker, so
+            # its module-scoped graphs start once; two modules run side by side, each test on a ROS
+            # domain of its own (tests/conftest.py), as two users' graphs on one machine
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+    # longest first, so the short ROS-free tests fill both workers at the end: graph modules, then
+    # the slow batches, then the rest (a stable sort: a module's tests keep their order)
+    items.sort(key=lambda item: 0 if item.get_closest_marker("graph") else
+               1 if item.get_closest_marker("slow") else 2)
 
 
 @pytest.fixture(autouse=True)
