@@ -43,7 +43,8 @@ def _stall(run: Path, key: str, stop: threading.Event, stalls: list[float]) -> N
         time.sleep(0.3)
 
 
-def _run(tmp: Path, domain: int, monkeypatch, alive_wait: float | None) -> tuple[dict, Path, list[float]]:
+def _run(tmp: Path, domain: int, monkeypatch, alive_wait: float | None,
+         sets: tuple[str, ...] = ()) -> tuple[dict, Path, list[float]]:
     from cpt_bringup.core.scenario import load_scenario
 
     params = G.node_parameters
@@ -60,7 +61,7 @@ def _run(tmp: Path, domain: int, monkeypatch, alive_wait: float | None) -> tuple
     t = threading.Thread(target=_stall, args=(run, "find_plume", stop, stalls), daemon=True)
     t.start()
     try:
-        result, _ = G.run_graph(load_scenario("paper"), 2, domain=domain, run_dir=run, log=lambda m: None,
+        result, _ = G.run_graph(load_scenario("paper", list(sets)), 2, domain=domain, run_dir=run, log=lambda m: None,
                                 mission_timeout=300, viz=False, composed=False)  # a process to stop
     finally:
         stop.set()
@@ -84,6 +85,8 @@ def test_a_layer_that_is_alive_but_behind_is_waited_for_and_the_mission_is_uncha
     for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count"):
         assert a[key] == b[key], key
     assert "alive, behind" in (run / "logs" / "arbiter.log").read_text()
-    c, run, stalls = _run(tmp_path / "off", ros_domain, monkeypatch, 0.0)
-    assert stalls  # masked ticks change the mission: it may end before the fifth stall
+    # masked ticks change the mission, so only its start is of use: it ends at T_max = 300 s (the
+    # stalls begin 0.5 s of wall time after its start, long before that even at 100x real time)
+    c, run, stalls = _run(tmp_path / "off", ros_domain, monkeypatch, 0.0, ("t_max=300",))
+    assert stalls  # it may end before the fifth stall
     assert c.get("degraded_ticks", 0) > 0 and "masking" in (run / "logs" / "arbiter.log").read_text()
