@@ -1,4 +1,5 @@
-"""The README's results are results/*.json rendered (`cpt results`): a typed-in or stale number fails here."""
+"""The results of the README and the manual are results/*.json rendered (`cpt results`): a typed-in or stale
+number fails here. The headline sections live in the README, the detailed ones in docs/ pages."""
 
 import copy
 import json
@@ -11,14 +12,28 @@ from cpt_bringup.core import results as R
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+#: the pages `cpt results` rewrites (the README first, then each docs/*.md with a marked section)
+MANUAL = {p: p.read_text() for p in R.manual_pages(ROOT / "README.md")}
 RESULTS = R.load_results(ROOT / "results")
 
 
-def test_every_results_section_of_the_readme_is_rendered_from_results_files():
-    rendered = R.render(README, RESULTS)
-    assert not rendered.missing, f"no results/ files for README sections {rendered.missing}: run cpt results"
-    assert sorted(rendered.sections) == sorted(R.SECTIONS), "a results section is missing from the README"
-    assert rendered.text == README, "README and results/ disagree: run `cpt results --render` (or `make results`)"
+def _section(name: str) -> str:
+    """The body of marked section ``name``, wherever in the manual it lives (exactly one page)."""
+    found = [t.split(f"<!-- results: {name} -->")[1].split(f"<!-- /results: {name} -->")[0]
+             for t in MANUAL.values() if f"<!-- results: {name} -->" in t]
+    assert len(found) == 1, f"section {name!r} is on {len(found)} pages of the manual"
+    return found[0]
+
+
+def test_every_results_section_of_the_manual_is_rendered_from_results_files():
+    sections = []
+    for path, text in MANUAL.items():
+        rendered = R.render(text, RESULTS)
+        assert not rendered.missing, f"no results/ files for {path.name} sections {rendered.missing}: run cpt results"
+        assert rendered.text == text, f"{path.name} and results/ disagree: run `cpt results --render` (or `make results`)"
+        sections += rendered.sections
+    assert sorted(sections) == sorted(R.SECTIONS), "a results section is missing from the manual, or is on two pages"
+    assert {"table1", "refined", "robustness"} <= set(R.render(README, RESULTS).sections), "the headlines are the README's"
 
 
 def test_each_results_file_says_what_produced_it_and_comes_from_its_batch():
@@ -42,10 +57,10 @@ def test_tuned_methods_are_quoted_on_seeds_that_played_no_part_in_tuning():
             s = RESULTS[b.name]["summary"]
             assert s["seed"] not in seeds, f"{b.name}: its headline is on a tuning batch"
     # refined's headline batches are both hold-outs, and the README names the tuning seeds beside them
-    block = README.split("<!-- results: refined -->")[1].split("<!-- /results: refined -->")[0]
+    block = _section("refined")
     assert "--seed 7" in block and "--seed 2026" in block and "--seed 11" in block and "--seed 5" in block
     # the benchmark is on the hold-out seed, and names the peers' tuning seed beside it
-    block = README.split("<!-- results: benchmark -->")[1].split("<!-- /results: benchmark -->")[0]
+    block = _section("benchmark")
     assert "--seed 11" in block and "on `--seed 7`" in block
 
 
@@ -61,7 +76,7 @@ def test_a_changed_result_changes_the_readme():
         assert old != new, name
 
 
-def test_check_exits_1_on_a_stale_readme_and_0_on_the_shipped_one(tmp_path, capsys):
+def test_check_exits_1_on_a_stale_page_and_0_on_the_shipped_manual(tmp_path, capsys):
     assert cpt_main(["results", "--check", "--results", str(ROOT / "results"), "--readme", str(ROOT / "README.md")]) == 0
     stale = tmp_path / "README.md"
     stale.write_text(README.replace("<!-- /results: table1 -->", "| typed | by hand |\n<!-- /results: table1 -->"))
@@ -90,3 +105,18 @@ def test_a_failing_batch_is_one_line_and_writes_nothing(tmp_path):
 def test_unknown_batch_is_one_line(capsys):
     assert cpt_main(["results", "--only", "nope", "--readme", str(ROOT / "README.md")]) == 2
     assert "no such batch" in capsys.readouterr().err
+
+
+def test_render_rewrites_a_stale_docs_page_beside_the_readme(tmp_path, capsys):
+    """`cpt results --render` finds the marked sections of docs/*.md next to --readme and rewrites them."""
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text(README)
+    page = tmp_path / "docs" / "benchmarks.md"
+    page.write_text("# Benchmarks\n\n<!-- results: bench -->\n| typed | by hand |\n<!-- /results: bench -->\n")
+    (tmp_path / "docs" / "plain.md").write_text("no marked section\n")
+    args = ["results", "--results", str(ROOT / "results"), "--readme", str(tmp_path / "README.md")]
+    assert cpt_main(["results", "--check", *args[1:]]) == 1
+    assert "bench" in capsys.readouterr().err
+    assert cpt_main(["results", "--render", *args[1:]]) == 0
+    assert _section("bench") in page.read_text() and "typed" not in page.read_text()
+    assert cpt_main(["results", "--check", *args[1:]]) == 0

@@ -1,4 +1,4 @@
-"""`cpt results`: run every batch the README quotes, store results/<name>.json, regenerate the README."""
+"""`cpt results`: run every batch the README and the manual quote, store results/<name>.json, regenerate their pages."""
 
 from __future__ import annotations
 
@@ -8,14 +8,15 @@ from pathlib import Path
 from cpt_bringup.errors import CptError
 
 COMMAND = "results"
-HELP = "regenerate every figure the README quotes (results/*.json, figures, the README's marked sections)"
+HELP = "regenerate every figure the README and the manual quote (results/*.json, figures, their marked sections)"
 DESCRIPTION = (
     "Runs each batch the README quotes (Table I, refined on hold-out seeds, robustness scenarios, the "
     "plume map on/off, obstacles, the strategy benchmark, the eps_T x N_dec sweep, cpt bench) as the "
     "cpt command a user would type, stores its summary with the command, seeds, code version and "
-    "machine as results/<name>.json (+ results/<name>.png), and rewrites the README's marked sections "
-    "(<!-- results: NAME --> ... <!-- /results: NAME -->) from results/ only. --render rewrites the "
-    "README without running anything; --check exits 1 when the README and results/ disagree. "
+    "machine as results/<name>.json (+ results/<name>.png), and rewrites the marked sections "
+    "(<!-- results: NAME --> ... <!-- /results: NAME -->) of the README and of the manual's pages beside it "
+    "(docs/*.md) from results/ only. --render rewrites them without running anything; --check exits 1 when "
+    "a page and results/ disagree. "
     "Each file's code_version is the git tree id of src/ (the same for the same code whatever commit "
     "carries it); a src/ with uncommitted changes is refused (--allow-dirty marks it '-dirty'). "
     "Each file's tuned_on names the batch seeds its strategies were tuned on (paper.yaml's "
@@ -27,10 +28,10 @@ DESCRIPTION = (
 def add_arguments(p):
     p.add_argument("--only", default=None, metavar="A,B,...", help="run only these batches (see --list)")
     p.add_argument("--list", action="store_true", help="list the batches, their commands and rough times")
-    p.add_argument("--render", action="store_true", help="only rewrite the README from results/ (no runs)")
-    p.add_argument("--check", action="store_true", help="only check that the README matches results/ (exit 1 if not)")
+    p.add_argument("--render", action="store_true", help="only rewrite the README and docs/ pages from results/ (no runs)")
+    p.add_argument("--check", action="store_true", help="only check that the README and docs/ pages match results/ (exit 1 if not)")
     p.add_argument("--results", default="results", metavar="DIR", help="results folder (default results/)")
-    p.add_argument("--readme", default="README.md", metavar="FILE", help="README to render (default README.md)")
+    p.add_argument("--readme", default="README.md", metavar="FILE", help="README to render, with the docs/*.md beside it (default README.md)")
     p.add_argument("--allow-dirty", action="store_true",
                    help="run even with uncommitted changes in src/; the files' code_version is then marked '-dirty'")
 
@@ -69,19 +70,26 @@ def run(args) -> int:
             path = R.run_batch(b, results_dir, allow_dirty=args.allow_dirty)
             done_min += b.minutes
             print(f"cpt results: wrote {path}", file=sys.stderr, flush=True)
-    rendered = R.render(readme, R.load_results(results_dir))
+    results = R.load_results(results_dir)
+    pages = [(readme_path, readme)] + [(p, p.read_text()) for p in R.manual_pages(readme_path)[1:]]  # README first
+    rendered = [(p, old, R.render(old, results)) for p, old in pages]
+    sections = [s for *_, r in rendered for s in r.sections]
+    missing = [s for *_, r in rendered for s in r.missing]
+    stale = [(p, old, r) for p, old, r in rendered if r.text != old]
+    names = ", ".join(str(p) for p, *_ in pages)
     if args.check:
-        if rendered.text != readme:
-            print(f"cpt results: {readme_path} disagrees with {results_dir}/ in: "
-                  + ", ".join(_changed(readme, rendered.text)) + " (run `cpt results --render`)", file=sys.stderr)
+        if stale:
+            print(f"cpt results: {', '.join(str(p) for p, *_ in stale)} disagree with {results_dir}/ in: "
+                  + ", ".join(s for _, old, r in stale for s in _changed(old, r.text))
+                  + " (run `cpt results --render`)", file=sys.stderr)
             return 1
-        print(f"cpt results: {readme_path} matches {results_dir}/ ({len(rendered.sections)} sections"
-              + (f"; no results yet for {', '.join(rendered.missing)}" if rendered.missing else "") + ")")
+        print(f"cpt results: {names} match {results_dir}/ ({len(sections)} sections"
+              + (f"; no results yet for {', '.join(missing)}" if missing else "") + ")")
         return 0
-    if rendered.text != readme:
-        readme_path.write_text(rendered.text)
-    print(f"cpt results: rendered {len(rendered.sections)} README sections"
-          + (f"; no results yet for {', '.join(rendered.missing)}" if rendered.missing else ""))
+    for p, _, r in stale:
+        p.write_text(r.text)
+    print(f"cpt results: rendered {len(sections)} sections of {names}"
+          + (f"; no results yet for {', '.join(missing)}" if missing else ""))
     return 0
 
 

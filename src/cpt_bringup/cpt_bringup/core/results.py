@@ -3,14 +3,15 @@
 A *batch* is a cpt command line (``montecarlo``, ``benchmark``, ``sweep``, ``bench``) run in a
 subprocess into a scratch folder — the command users run, not a copy of it. Its summary is kept
 as ``results/<name>.json`` with the command, the seeds, the code version and the machine that
-produced it, and its figure as ``results/<name>.png``. The README's marked sections::
+produced it, and its figure as ``results/<name>.png``. The marked sections of the README (the
+headline results) and of the manual's pages beside it (``docs/*.md``: the detailed tables)::
 
     <!-- results: NAME -->
     ...generated...
     <!-- /results: NAME -->
 
 are rendered from those files only (``render``), so a number in them is a file's number;
-``tests/test_results_readme.py`` fails when the README and ``results/`` disagree.
+``tests/test_results_readme.py`` fails when a page and ``results/`` disagree.
 
 Headline figures of tuned methods come from batch seeds that played no part in tuning; each
 batch names the seeds its method was tuned on (``tuned_on``, per strategy for a benchmark) and the
@@ -597,7 +598,7 @@ def _bench(r: dict[str, dict]) -> str:
     return "\n".join(out + ["", _prov([d])])
 
 
-#: README section -> (the batches it reads, its renderer)
+#: marked section (README or a docs/ page) -> (the batches it reads, its renderer)
 SECTIONS: dict[str, tuple[tuple[str, ...], Callable[[dict[str, dict]], str]]] = {
     "table1": (("table1_siz_t",), _table_one),
     "refined": (("refined_holdout_11", "refined_holdout_5"), _refined),
@@ -629,15 +630,22 @@ def load_results(results_dir: Path) -> dict[str, dict]:
     return out
 
 
+def manual_pages(readme: Path) -> list[Path]:
+    """The files whose marked sections `cpt results` rewrites: the README and every page of the manual
+    beside it (``docs/*.md``) that has one, so a section may move between pages with no code change."""
+    docs = sorted((readme.parent / "docs").glob("*.md"))
+    return [readme, *(p for p in docs if MARK.search(p.read_text()))]
+
+
 def render(readme: str, results: dict[str, dict]) -> Rendered:
-    """The README with every marked section rendered from ``results`` (sections whose batches are
-    missing keep their text and are listed in ``missing``)."""
+    """The page (the README or a docs/ page) with every marked section rendered from ``results``
+    (sections whose batches are missing keep their text and are listed in ``missing``)."""
     done, missing = [], []
 
     def one(m: re.Match) -> str:
         name = m.group("name")
         if name not in SECTIONS:
-            raise CptError(f"README section {name!r}: no such results section ({', '.join(SECTIONS)})")
+            raise CptError(f"marked section {name!r}: no such results section ({', '.join(SECTIONS)})")
         needs, fn = SECTIONS[name]
         if any(n not in results for n in needs):
             missing.append(name)
