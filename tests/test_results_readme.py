@@ -78,6 +78,7 @@ def test_a_changed_result_changes_the_readme():
 
 def test_check_exits_1_on_a_stale_page_and_0_on_the_shipped_manual(tmp_path, capsys):
     assert cpt_main(["results", "--check", "--results", str(ROOT / "results"), "--readme", str(ROOT / "README.md")]) == 0
+    assert "docs/strategies.md" in capsys.readouterr().out  # the manual's pages are checked too
     stale = tmp_path / "README.md"
     stale.write_text(README.replace("<!-- /results: table1 -->", "| typed | by hand |\n<!-- /results: table1 -->"))
     assert cpt_main(["results", "--check", "--results", str(ROOT / "results"), "--readme", str(stale)]) == 1
