@@ -10,7 +10,7 @@ TF2    := vendor/tf2_msgs/CMakeLists.txt vendor/tf2_msgs/package.xml vendor/tf2_
 # A ROS domain of its own per `make test` run (PID-derived), and discovery on this host only.
 TEST_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(( $$$$ % 90 + 110 ))
 
-.PHONY: setup run check test bench results lint lock clean colcon
+.PHONY: setup run check test bench results lint docs lock clean colcon
 
 setup: $(VENV)/.packages
 
@@ -49,7 +49,7 @@ test: setup
 bench: setup
 	$(BIN)/cpt bench
 
-# Every figure the README quotes: results/<name>.json + figures, then the README's marked sections
+# Every figure the README and the manual quote: results/<name>.json + figures, then their marked sections
 # (about an hour on 2 idle cores; `cpt results --only NAME` for one, `--list` for all)
 results: setup
 	$(BIN)/cpt results
@@ -61,6 +61,12 @@ colcon: setup
 
 lint: setup
 	$(BIN)/ruff check src tests
+
+# The manual (docs/, mkdocs.yml) as a site in build/site; --strict: any warning (a broken link or
+# anchor, a page outside the nav) fails the build. Needs only the pinned dependencies. (NO_MKDOCS_2_WARNING:
+# the theme's end-of-life banner, printed on every build; mkdocs 1.6 and material 9 are pinned.)
+docs: $(VENV)/.deps
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir $(BUILD)/site
 
 # Re-pin every dependency from requirements.txt in a scratch venv (needs the package index).
 lock:
