@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-#: the mission JSON's fixed keys (the README's "Mission JSON")
+#: the mission JSON's fixed keys (docs/missions.md, "Mission JSON")
 FIXED = ("outcome", "declared", "error_m", "t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed")
 #: what a clean launch's JSON never holds
 FAULTS = ("teardown_stuck", "failed_nodes", "dead_nodes", "degraded_ticks", "error")

@@ -155,7 +155,7 @@ def test_a_lockstep_mission_under_injection_equals_the_runner(flood, ros_context
     assert inj.sent > 1000, f"injected only {inj.sent} messages (the mission ended first)"
     a, b = json.loads(mission.stdout), json.loads(out)
     if flood and launch.returncode == 1:
-        # a flood can starve a node of CPU past lockstep_guard on a loaded machine (README "Bad input");
+        # a flood can starve a node of CPU past lockstep_guard on a loaded machine (docs/vehicle.md, "9. Bad input");
         # then the mission is not the runner's, and the launcher must say so, never exit 0 with it
         assert b.get("degraded_ticks", 0) > 0 and "silent inputs masked" in err, err[-3000:]
         assert "dead_nodes" not in b, b["dead_nodes"]

@@ -192,7 +192,7 @@ def test_every_rclpy_context_cpt_creates_stays_on_loopback_by_default(tmp_path, 
 
 
 def test_the_loopback_profile_binds_every_socket_to_loopback(tmp_path, ros_domain):
-    """Opt-in (README "Network exposure"): with config/fastdds_loopback.xml every UDP socket of the
+    """Opt-in (docs/graph.md, "Host-only by default"): with config/fastdds_loopback.xml every UDP socket of the
     launcher's node, a recorder, a replay and a node is bound to 127.0.0.1 (or is the loopback
     multicast group's), nothing joins a group outside loopback and nothing is sent; the recorder
     still records the replay (the graph works)."""

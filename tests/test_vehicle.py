@@ -35,7 +35,7 @@ VEHICLE_SETS = [
     "behaviors.threshold=10",  # 5 sigma of the 2-unit background noise
     # the derived maximum ages (1 Hz sensors 3.0 s, 10 Hz odometry 0.75 s) and the arbiter's command
     # timeout (0.5 s) are 375, 94 and 62 ms of wall time at 8x: on a shared 2-core machine the nodes'
-    # scheduling alone exceeds them (README: raise them with the clock's rate). 4.0 s = 500 ms of wall
+    # scheduling alone exceeds them (docs/vehicle.md, "6. Clock": raise them with the clock's rate). 4.0 s = 500 ms of wall
     # time; 2.0 s gave 2 stale ticks with a second `make test` running beside this one (load ~8)
     "sensors.max_age.odom=4.0", "sensors.max_age.current=4.0", "sensors.max_age.fluorometer=4.0",
     "mission.command_timeout=4.0",

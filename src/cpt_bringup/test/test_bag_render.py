@@ -1,4 +1,4 @@
-"""`cpt bag render`: the README's figure comes from the sample bag, and bad input is one line, exit 2."""
+"""`cpt bag render`: the manual's figure (docs/live-view.md) comes from the sample bag, and bad input is one line, exit 2."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def _cpt(*args):
     return subprocess.run(CPT + list(args), capture_output=True, text=True, timeout=120)
 
 
-def test_render_of_the_sample_bag_reproduces_the_readme_figure(tmp_path):
+def test_render_of_the_sample_bag_reproduces_the_manuals_figure(tmp_path):
     png = tmp_path / "paper_seed1.png"
     r = _cpt("bag", "render", str(BAG), "--png", str(png))
     assert r.returncode == 0, r.stderr

@@ -7,7 +7,7 @@ participant off the host. cpt defaults to LOCALHOST unless the user chose a rang
 group or sends a packet outside loopback unless asked (Fast DDS still binds its unicast receivers to
 0.0.0.0 and, for a moment, a socket to each interface's address: measured, nothing is sent on them): ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` opens discovery
 to a vehicle's network, or ``ROS_STATIC_PEERS=<addresses>`` (with cpt's LOCALHOST range) reaches only
-those hosts (README, "On a real vehicle").
+those hosts (docs/vehicle.md, "0. Network").
 
 The same settings carry cpt's Fast DDS participant profile (``PROFILE``: user data over UDPv4, not
 shared memory, as a cpt process ends without destroying its participant; the file says why), unless

@@ -4,7 +4,7 @@ A vehicle publishes what its drivers publish, so each input is read through an *
 parameter (``IoParams.fluorometer_type``, ``current_type``, ``nav_type``; no code change for the
 user). An adapter turns one message into (stamp ns or None, values); None = the message has no
 header and is stamped on receipt with the node clock (sim time under ``use_sim_time``). The table
-(``ADAPTERS``) is the README's adapter table; to read another type (e.g. marine_acoustic_msgs/Dvl on
+(``ADAPTERS``) is the adapter table of docs/vehicle.md; to read another type (e.g. marine_acoustic_msgs/Dvl on
 a full ROS install) add its name to the tuple in ``cpt_ros.types`` and a decoder here.
 
 Validation, by a fixed set of diagnostics keys (reasons, never values): non-finite values, an
@@ -72,7 +72,7 @@ class Adapter:
     decode : message -> (stamp ns, or None to stamp on receipt; the values), or None if non-finite
         (``UnusableSample`` with the reason for another fault); values are (raw,) for the fluorometer, (u, v) m/s for the current,
         (x, y, yaw) m, m, rad for navigation.
-    field : the field read, as the README names it.
+    field : the field read, as docs/vehicle.md names it.
     """
 
     msg: type
@@ -118,7 +118,7 @@ def _pose(get: Callable[[Any], Any]):
     return decode
 
 
-#: sensor -> message type name -> Adapter (the README's adapter table)
+#: sensor -> message type name -> Adapter (the adapter table of docs/vehicle.md)
 ADAPTERS: dict[str, dict[str, Adapter]] = {
     "fluorometer": {
         "cpt_interfaces/Concentration": Adapter(Concentration, _scalar(lambda m: m.concentration), "concentration"),

@@ -144,7 +144,7 @@ CONTROL_PERIOD = {"lo": 0.01, "hi": 10.0, "unit": "s"}
 
 
 #: message types a sensor input can be read from (``cpt_ros.sensors`` has one decoder per name; the
-#: README's adapter table documents each): the fluorometer's scalar, the current, the navigation
+#: adapter table of docs/vehicle.md documents each): the fluorometer's scalar, the current, the navigation
 FLUOROMETER_TYPES = ("cpt_interfaces/Concentration", "std_msgs/Float32", "std_msgs/Float64", "sensor_msgs/Temperature",
                      "sensor_msgs/FluidPressure", "sensor_msgs/Illuminance", "sensor_msgs/RelativeHumidity")
 CURRENT_TYPES = ("geometry_msgs/TwistStamped", "geometry_msgs/TwistWithCovarianceStamped")
@@ -174,7 +174,7 @@ class IoParams:
     control_period : s between two control ticks (timer mode); 0.1 s = 10 Hz.
     reliable_sensors : subscribe to sensors reliable (lockstep needs every sample) instead of
         sensor-data QoS (best effort, REP-2003).
-    fluorometer_type : message type of sensors/fluorometer (README adapter table); a type without a
+    fluorometer_type : message type of sensors/fluorometer (docs/vehicle.md adapter table); a type without a
         header (std_msgs/Float32, Float64) is stamped on receipt.
     fluorometer_offset, fluorometer_gain : linear calibration to the threshold's unit:
         concentration = gain * (raw - offset) (offset in raw units, e.g. the dark reading).

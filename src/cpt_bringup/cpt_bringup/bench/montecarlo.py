@@ -1,4 +1,4 @@
-"""Benchmarks of the Monte Carlo batch and of the plume map's tick (README "Benchmarks").
+"""Benchmarks of the Monte Carlo batch and of the plume map's tick (docs/benchmarks.md).
 
 Keys:
 

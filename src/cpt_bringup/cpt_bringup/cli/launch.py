@@ -36,7 +36,7 @@ def add_arguments(p):
     p.add_argument("--domain", type=arg.DOMAIN, default=None,
                    help="ROS_DOMAIN_ID to use (default: a fresh one per simulated launch; --no-sim: the environment's)")
     p.add_argument("--no-sim", action="store_true",
-                   help="no simulator: the layers and the arbiter on a vehicle's topics (README 'On a real vehicle')")
+                   help="no simulator: the layers and the arbiter on a vehicle's topics (docs/vehicle.md)")
     p.add_argument("--use-sim-time", action="store_true",
                    help="--no-sim: run the nodes on /clock from the vehicle's own simulator (any rate)")
     p.add_argument("--keep-alive", action="store_true",

@@ -175,7 +175,7 @@ def _below(rows: list[dict]) -> list[dict]:
 def markdown_table(summaries: list[dict], sentences: bool = True) -> str:
     """The benchmark tables, per scenario: both success rules side by side, then why each strategy
     below the paper's loses, and (``sentences``) one sentence per such strategy (Markdown: the
-    README's results section and benchmark.md)."""
+    results section of docs/strategies.md and benchmark.md)."""
     out = []
     for name in dict.fromkeys(s["scenario"] for s in summaries):
         rows = [s for s in summaries if s["scenario"] == name]

@@ -69,7 +69,7 @@ def _mean(xs: list[float]) -> float | None:
 
 
 def summarise(results: list[dict], wall_s: float) -> dict:
-    """summary.json: the fixed keys (README "Commands") plus detail keys.
+    """summary.json: the fixed keys (docs/missions.md, "Mission JSON") plus detail keys.
 
     Error statistics and the within-* counts are over successful missions, as in Table I
     ("86 of 980"); dx/dy are declared minus true source (map frame); ``mean_downflow_m`` is the

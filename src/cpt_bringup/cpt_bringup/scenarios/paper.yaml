@@ -33,7 +33,7 @@ vehicle:
 sensors:
   # rate, noise_std: the simulator's sensors; rate is also the rate the nodes expect of a vehicle's
   # sensor (its default max_age). msg_type, offset, gain: how the nodes read a vehicle's sensor in
-  # `cpt launch --no-sim` (README "On a real vehicle"; the simulator always speaks cpt's own types).
+  # `cpt launch --no-sim` (docs/vehicle.md; the simulator always speaks cpt's own types).
   fluorometer:
     rate: 1.2             # chosen: 1.2 Hz, an in-situ fluorometer's ~1 Hz response (the paper notes the sample rate shapes detections); with it SIZ_T reproduces Table I (10 Hz detects nearly every filament: error ~1 m, T_D ~55 s)
     noise_std: 0.0        # chosen: noise-free like the paper's binary detector

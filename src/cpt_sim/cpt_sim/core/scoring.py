@@ -93,7 +93,7 @@ class Scorer:
         return self.declaration is None and t - self.t0 >= self.p.t_max
 
     def result(self, lcdp_count: int, seed: int) -> dict:
-        """The fixed mission JSON keys (README "Commands") plus dx/dy/down-flow detail keys."""
+        """The fixed mission JSON keys (docs/missions.md, "Mission JSON") plus dx/dy/down-flow detail keys."""
         out = {"outcome": "over_time", "declared": None, "error_m": None, "t_declare_s": None, "t_d_s": None,
                "t_mission_s": None if self.t_complete is None else self.t_complete - self.t0,
                "lcdp_count": int(lcdp_count), "seed": int(seed), "dx_m": None, "dy_m": None, "downflow_m": None,
