@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from markdown.extensions.toc import slugify
 
 from cpt_bringup.cli.main import build_parser
 
@@ -37,7 +36,7 @@ SHELLS = {"bash", "sh", "console", "shell"}
 
 def _need_mkdocs():
     """mkdocs comes from the venv (requirements.txt); without it the test fails, it never skips."""
-    missing = [m for m in ("mkdocs", "material") if importlib.util.find_spec(m) is None]
+    missing = [m for m in ("mkdocs", "material", "markdown") if importlib.util.find_spec(m) is None]
     if missing:
         pytest.fail(f"{', '.join(missing)} not installed in {sys.prefix}: run `make setup`", pytrace=False)
 
@@ -60,6 +59,9 @@ def github_slug(title: str) -> str:
 
 def mkdocs_slug(title: str) -> str:
     """The site's anchor of a heading (Python-Markdown's toc, which mkdocs uses)."""
+    _need_mkdocs()
+    from markdown.extensions.toc import slugify
+
     return slugify(_plain(title), "-")
 
 
