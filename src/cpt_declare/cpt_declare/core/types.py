@@ -15,7 +15,11 @@ from typing import Any
 
 from cpt_ros.fields import FieldError, check, spec
 
-__all__ = ["Declaration", "DeclareParams", "Declarator", "LcdpRecord", "Zone", "as_record"]
+__all__ = ["METHOD_NAMES", "Declaration", "DeclareParams", "Declarator", "LcdpRecord", "Zone", "as_record"]
+
+#: the declarators' names (``declare.method``), in registry order: here, below the declarators, so
+#: DeclareParams checks a name without importing them; ``methods.METHODS`` is built to match it.
+METHOD_NAMES: tuple[str, ...] = ("siz_t", "joe2005", "refined")
 
 
 @dataclass(frozen=True)
@@ -25,7 +29,7 @@ class DeclareParams:
     Attributes
     ----------
     method : "siz_t" (paper, Eqs. 1–3) | "joe2005" (Farrell, Pang & Li 2005) | "refined" (cpt): a
-        key of the declarator registry ``cpt_declare.core.methods.METHODS``.
+        name in ``METHOD_NAMES`` (the registry ``cpt_declare.core.methods.METHODS`` holds their classes).
     eps_t : ε_T, m, the SIZ_T diameter threshold (Eq. 3). Paper: 6.0.
     n_dec : N_dec, the number of most recent LCDPs in SIZ_T (Eqs. 1–2). Paper: 6.
     flow_heading : rad, ENU direction the mean flow goes to, used only when no LCDP carries a flow
@@ -35,7 +39,7 @@ class DeclareParams:
     refined_* : see ``refined.py`` for what each does and why its default.
     """
 
-    method: str = spec("siz_t", choices=lambda: _method_names())
+    method: str = spec("siz_t", choices=METHOD_NAMES)
     eps_t: float = spec(6.0, lo=0.01, hi=1000.0, unit="m")
     n_dec: int = spec(6, lo=1, hi=1000)
     flow_heading: float | None = spec(None, lo=-2.0 * math.pi, hi=2.0 * math.pi, unit="rad")
@@ -66,14 +70,6 @@ class DeclareParams:
             raise FieldError("refined_max_outliers", f"{self.refined_max_outliers} is not below refined_n_dec "
                                                      f"({self.refined_n_dec}); allowed 0 .. refined_n_dec - 1",
                              type(self))
-
-
-def _method_names() -> tuple[str, ...]:
-    """The declarator registry's names (``methods.METHODS``, the only list of methods), looked up on
-    use: methods.py imports this module, so it cannot be imported at its top."""
-    from .methods import METHODS
-
-    return tuple(METHODS)
 
 
 @dataclass(frozen=True)
