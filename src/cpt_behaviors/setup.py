@@ -1,31 +1,17 @@
-from setuptools import find_packages, setup
+"""cpt_behaviors (ament_python): everything but its console scripts comes from package.xml (src/package_setup.py)."""
 
-package_name = 'cpt_behaviors'
+import os
+import sys
 
-setup(
-    name=package_name,
-    version='0.1.0',
-    packages=find_packages(exclude=['test']),
-    data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-    ],
-    package_data={package_name: ['**/*.yaml']},
-    install_requires=['setuptools'],
-    zip_safe=False,
-    maintainer='cpt developers',
-    maintainer_email='cpt-dev@example.org',
-    description='Subsumption behaviors of cpt: Find-Plume, Maintain-Plume (Track-In/Track-Out), Reacquire-Plume, Construct-Plume-Map, Avoid-Obstacle, arbiter.',
-    license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'cpt_find_plume_node = cpt_behaviors.nodes.find_plume_node:main',
-            'cpt_maintain_plume_node = cpt_behaviors.nodes.maintain_plume_node:main',
-            'cpt_reacquire_plume_node = cpt_behaviors.nodes.reacquire_plume_node:main',
-            'cpt_plume_map_node = cpt_behaviors.nodes.plume_map_node:main',
-            'cpt_avoid_obstacle_node = cpt_behaviors.nodes.avoid_obstacle_node:main',
-            'cpt_arbiter_node = cpt_behaviors.nodes.arbiter_node:main',
-            'cpt_geofence_node = cpt_behaviors.nodes.geofence_node:main',
-        ],
-    },
-)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from package_setup import setup_package  # noqa: E402 (the symlinked shared setup beside this file)
+
+setup_package(__file__, (
+    'cpt_find_plume_node = cpt_behaviors.nodes.find_plume_node:main',
+    'cpt_maintain_plume_node = cpt_behaviors.nodes.maintain_plume_node:main',
+    'cpt_reacquire_plume_node = cpt_behaviors.nodes.reacquire_plume_node:main',
+    'cpt_plume_map_node = cpt_behaviors.nodes.plume_map_node:main',
+    'cpt_avoid_obstacle_node = cpt_behaviors.nodes.avoid_obstacle_node:main',
+    'cpt_arbiter_node = cpt_behaviors.nodes.arbiter_node:main',
+    'cpt_geofence_node = cpt_behaviors.nodes.geofence_node:main',
+))

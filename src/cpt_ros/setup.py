@@ -1,20 +1,9 @@
-from setuptools import find_packages, setup
+"""cpt_ros (ament_python): everything but its console scripts comes from package.xml (src/package_setup.py)."""
 
-package_name = 'cpt_ros'
+import os
+import sys
 
-setup(
-    name=package_name,
-    version='0.1.0',
-    packages=find_packages(exclude=['test']),
-    package_data={package_name: ['fastdds_profile.xml']},
-    data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-    ],
-    install_requires=['setuptools'],
-    zip_safe=False,
-    maintainer='cpt developers',
-    maintainer_email='cpt-dev@example.org',
-    description='The cpt node kit: parameters, bounds, QoS, topics, wire forms, codecs, diagnostics, lockstep gate.',
-    license='Apache-2.0',
-)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from package_setup import setup_package  # noqa: E402 (the symlinked shared setup beside this file)
+
+setup_package(__file__)

@@ -1,24 +1,11 @@
-from setuptools import find_packages, setup
+"""cpt_viz (ament_python): everything but its console scripts comes from package.xml (src/package_setup.py)."""
 
-package_name = 'cpt_viz'
+import os
+import sys
 
-setup(
-    name=package_name,
-    version='0.1.0',
-    packages=find_packages(exclude=['test']),
-    data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-    ],
-    install_requires=['setuptools'],
-    zip_safe=False,
-    maintainer='cpt developers',
-    maintainer_email='cpt-dev@example.org',
-    description='Visualisation of cpt: TF, markers of the mission and the simulated plume, read-only.',
-    license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'cpt_viz_node = cpt_viz.nodes.viz_node:main',
-        ],
-    },
-)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from package_setup import setup_package  # noqa: E402 (the symlinked shared setup beside this file)
+
+setup_package(__file__, (
+    'cpt_viz_node = cpt_viz.nodes.viz_node:main',
+))
