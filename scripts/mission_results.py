@@ -1,9 +1,9 @@
 """Mission JSONs of 80 fixed missions: the before-file of the architecture change.
 
 ``tests/data/mission_results_before.json`` holds, per floating-point target
-(``cpt_bringup.core.results.float_target``: results are bit-for-bit only within one), the mission
+(``cpt_experiments.results.float_target``: results are bit-for-bit only within one), the mission
 JSONs the code of BEFORE (the commit before "one tick, one registry") gives;
-``src/cpt_bringup/test/test_results_unchanged.py`` checks today's code against them.
+``src/cpt_experiments/test/test_results_unchanged.py`` checks today's code against them.
 
     python scripts/mission_results.py OUT.json   # these missions with the code of this checkout
     python scripts/mission_results.py --add-this-machine
@@ -27,8 +27,8 @@ CASES = (("paper", [], range(1, 51)), ("obstacles", [], range(1, 11)), ("verify"
 
 
 def run(out_path: str) -> None:
-    from cpt_bringup.core.mission import run_mission
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.mission import run_mission
+    from cpt_mission.scenario import load_scenario
 
     out = {}
     for name, sets, seeds in CASES:
@@ -41,7 +41,7 @@ def run(out_path: str) -> None:
 
 
 def add_this_machine() -> None:
-    from cpt_bringup.core.results import float_target, machine
+    from cpt_experiments.results import float_target, machine
 
     with tempfile.TemporaryDirectory(prefix="cpt-before-") as tmp:
         tree = Path(tmp) / "tree"

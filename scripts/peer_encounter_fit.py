@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from cpt_bringup.core import montecarlo as mc
-from cpt_bringup.core import params as P
-from cpt_bringup.core.scenario import load_scenario
+from cpt_experiments import montecarlo as mc
+from cpt_mission import params as P
+from cpt_mission.scenario import load_scenario
 from cpt_peers.core.encounter import EncounterParams, detection_probability
 from cpt_sim.core.world import World
 

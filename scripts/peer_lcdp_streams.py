@@ -19,9 +19,9 @@ import json
 import sys
 from pathlib import Path
 
-from cpt_bringup.core import montecarlo as mc
-from cpt_bringup.core.mission import Mission
-from cpt_bringup.core.scenario import load_scenario
+from cpt_experiments import montecarlo as mc
+from cpt_mission.mission import Mission
+from cpt_mission.scenario import load_scenario
 
 OUT = Path(__file__).resolve().parents[1] / "src" / "cpt_peers" / "test" / "data"
 NEVER = "declare.n_dec=1000"  # SIZ_T then needs 1000 LCDPs: no mission declares

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from cpt_bringup.bag import BagError, BagReader, BagWriter, schema
-from cpt_bringup.bag import qos as bag_qos
+from cpt_bag import BagError, BagReader, BagWriter, schema
+from cpt_bag import qos as bag_qos
 from cpt_bringup.cli.main import main as cpt_main
 
 
@@ -229,7 +229,7 @@ def test_writer_rejects_a_type_without_definition(tmp_path):
 
 
 def test_bench_bag_reads_back_every_synthetic_message(tmp_path):
-    from cpt_bringup.bench.bag import measure_record_overhead, read_all, write_synthetic_bag
+    from cpt_experiments.bench.bag import measure_record_overhead, read_all, write_synthetic_bag
 
     n = write_synthetic_bag(tmp_path / "b.mcap", 3000)
     assert n == 3000 and read_all(tmp_path / "b.mcap") == 3000

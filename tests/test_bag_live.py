@@ -9,10 +9,10 @@ import time
 
 import pytest
 
+from cpt_bag import BagError, BagReader, BagWriter
+from cpt_bag import qos as bag_qos
+from cpt_bag.offline import scenario_of
 from cpt_bringup import procs
-from cpt_bringup.bag import BagError, BagReader, BagWriter
-from cpt_bringup.bag import qos as bag_qos
-from cpt_bringup.bag.offline import scenario_of
 from cpt_ros.waits import DEADLINE_S, wait_until
 
 PUBLISHER = """

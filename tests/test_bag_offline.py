@@ -8,9 +8,9 @@ import math
 import pytest
 import yaml
 
-from cpt_bringup.bag import BagWriter
-from cpt_bringup.bag.offline import declare_offline
-from cpt_bringup.bag.writer import SCENARIO_METADATA
+from cpt_bag import BagWriter
+from cpt_bag.offline import declare_offline
+from cpt_bag.writer import SCENARIO_METADATA
 from cpt_bringup.cli.main import main as cpt_main
 
 
@@ -37,8 +37,8 @@ def _expected(eps_t: float, n_dec: int = 6):
 def write_mission(path, eps_t_recorded: float = 6.0, scenario_sets: list[str] | None = None):
     from geometry_msgs.msg import PointStamped
 
-    from cpt_bringup.core.scenario import load_scenario
     from cpt_interfaces.msg import Lcdp
+    from cpt_mission.scenario import load_scenario
 
     dec = _expected(eps_t_recorded)
     with BagWriter(path) as w:
@@ -150,7 +150,7 @@ def test_bag_with_an_older_lcdp_definition_is_decoded_with_its_own_schema(tmp_pa
     replay refuses it with one line instead of publishing bytes subscribers cannot decode."""
     from rclpy.serialization import serialize_message
 
-    from cpt_bringup.bag import schema
+    from cpt_bag import schema
     from cpt_interfaces.msg import Lcdp
 
     new = tmp_path / "new.mcap"

@@ -66,10 +66,10 @@ def write_mission(big: Path, small: Path) -> dict:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Image
 
-    from cpt_bringup.bag import BagWriter
-    from cpt_bringup.bag.writer import SCENARIO_METADATA
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_bag import BagWriter
+    from cpt_bag.writer import SCENARIO_METADATA
     from cpt_interfaces.msg import Concentration, GuidanceCommand, Lcdp
+    from cpt_mission.scenario import load_scenario
 
     n_pix = IMAGE_W * IMAGE_H * 3
     template = serialize_message(Image(height=IMAGE_H, width=IMAGE_W, encoding="rgb8", step=3 * IMAGE_W,
@@ -170,8 +170,8 @@ def big_bag(tmp_path_factory):
 
 @pytest.mark.slow
 def test_a_1gb_bag_is_inspected_and_redeclared_in_bounded_memory(big_bag):
-    from cpt_bringup.bag.info import bag_info
-    from cpt_bringup.bag.offline import declare_offline
+    from cpt_bag.info import bag_info
+    from cpt_bag.offline import declare_offline
 
     d, expected = big_bag
     big, small = d / "big.mcap", d / "small.mcap"
@@ -245,7 +245,7 @@ def _raw_bag(path: Path, n: int = 60, **writer_options) -> None:
     from mcap.writer import Writer
     from rclpy.serialization import serialize_message
 
-    from cpt_bringup.bag import schema
+    from cpt_bag import schema
 
     with open(path, "wb") as f:
         w = Writer(f, **writer_options)
@@ -269,7 +269,7 @@ _NO_SUMMARY = {"index_types": 0, "repeat_schemas": False, "repeat_channels": Fal
 def test_messages_come_in_log_time_order_with_or_without_the_files_index(tmp_path, options):
     from mcap.writer import IndexType
 
-    from cpt_bringup.bag import BagReader
+    from cpt_bag import BagReader
 
     options = {k: IndexType.NONE if k == "index_types" else v for k, v in options.items()}
     _raw_bag(tmp_path / "b.mcap", **options)
@@ -297,7 +297,7 @@ def test_topics_not_asked_for_are_neither_read_nor_decoded(tmp_path):
     from geometry_msgs.msg import PointStamped
     from mcap.reader import make_reader
 
-    from cpt_bringup.bag import BagError, BagReader, BagWriter
+    from cpt_bag import BagError, BagReader, BagWriter
 
     bag = tmp_path / "b.mcap"
     with BagWriter(bag, compression="none") as w:
@@ -329,7 +329,7 @@ def test_reading_holds_about_one_chunk_in_memory(tmp_path):
 
     from sensor_msgs.msg import Image
 
-    from cpt_bringup.bag import BagReader, BagWriter
+    from cpt_bag import BagReader, BagWriter
 
     n_pix = 512 * 1024
     bag = tmp_path / "b.mcap"

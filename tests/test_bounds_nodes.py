@@ -17,9 +17,9 @@ import pytest
 import yaml
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import layers as L
-from cpt_bringup.core import params as P
-from cpt_bringup.core.scenario import ScenarioError, load_scenario
+from cpt_mission import layers as L
+from cpt_mission import params as P
+from cpt_mission.scenario import ScenarioError, load_scenario
 from cpt_ros.types import IoParams
 
 _spec = importlib.util.spec_from_file_location(

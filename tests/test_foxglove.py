@@ -142,7 +142,7 @@ def test_foxglove_client_sees_channels_and_decodes_odom_and_markers(ros_domain, 
         assert launched[key] == ref[key], key
     assert math.dist(launched["declared"], ref["declared"]) <= 1e-9
     # the recording opens ready to look at: frames, markers, the plume; and cpt renders it
-    from cpt_bringup.bag.reader import BagReader
+    from cpt_bag.reader import BagReader
 
     topics = BagReader(bag).topics
     assert {"/tf", "/tf_static", "/cpt/markers", "/sim/filaments", "/sim/flow"} <= topics.keys()

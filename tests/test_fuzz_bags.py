@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from cpt_bringup.bag import BagReader
+from cpt_bag import BagReader
 from cpt_bringup.cli.main import main as cpt_main
 
 SAMPLE = Path(__file__).resolve().parents[1] / "bags" / "paper_seed1.mcap"

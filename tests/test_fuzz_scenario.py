@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import scenario as scn
+from cpt_mission import scenario as scn
 
 SCALE = float(os.environ.get("CPT_FUZZ_EXAMPLES", "1"))
 FUZZ = settings(derandomize=True, deadline=None, database=None, print_blob=True,
@@ -53,7 +53,7 @@ obstacle = st.fixed_dictionaries({"kind": st.sampled_from(["rock", "kelp", "lava
 def _in_bounds(key: str):
     """Values of ``key`` near and inside its declared bounds (its FieldSpec), so most are accepted and
     the cross-key checks and the cores see them; a few just outside."""
-    from cpt_bringup.core import params as P
+    from cpt_mission import params as P
 
     fs = P.spec_of(key)
     if fs is None:
@@ -135,7 +135,7 @@ def test_an_accepted_sizing_value_builds_a_mission_in_bounded_memory(kv, strateg
     key, value = kv
     """The values that size arrays: accepted ones build the mission (plume map, obstacles on) and
     run 20 ticks with < 1 GiB allocated; too large ones are refused before anything is allocated."""
-    from cpt_bringup.core.mission import Mission
+    from cpt_mission.mission import Mission
 
     sets = [f"strategy={strategy}", "behaviors.plume_map.enabled=true", "plume.spin_up_s=5",
             "obstacles=[{kind: rock, center: [50, 10], radius: 3}]", f"{key}={_text(value)}"]

@@ -72,7 +72,7 @@ def test_obstacles_scenario_through_the_graph_equals_the_runner(obstacles_run):
 
 
 def test_obstacles_bag_holds_the_sonar_scans_of_every_tick(obstacles_run):
-    from cpt_bringup.bag import BagReader
+    from cpt_bag import BagReader
 
     _, b, d = obstacles_run
     reader = BagReader(d / "run.mcap")
@@ -94,8 +94,8 @@ def test_obstacles_second_seed_equals_the_runner(seed, tmp_path, ros_domain):
 
 # -- Construct-Plume-Map ------------------------------------------------------------------------
 def _plume_map_seed() -> int:
-    from cpt_bringup.core.mission import Mission
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.mission import Mission
+    from cpt_mission.scenario import load_scenario
 
     sc = load_scenario("paper")
     sc["behaviors"]["plume_map"]["enabled"] = True
@@ -123,10 +123,10 @@ def test_plume_map_layer_through_the_graph_equals_the_runner(plume_map_run):
 
 
 def test_plume_map_bag_has_both_maps_as_occupancy_grids(plume_map_run):
+    from cpt_bag import BagReader
     from cpt_behaviors.core.plume_map import PlumeMap
-    from cpt_bringup.bag import BagReader
-    from cpt_bringup.core import params as P
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission import params as P
+    from cpt_mission.scenario import load_scenario
 
     seed, _, b, d = plume_map_run
     sc = load_scenario("paper")

@@ -45,7 +45,7 @@ def _stall(run: Path, key: str, stop: threading.Event, stalls: list[float]) -> N
 
 def _run(tmp: Path, domain: int, monkeypatch, alive_wait: float | None,
          sets: tuple[str, ...] = ()) -> tuple[dict, Path, list[float]]:
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.scenario import load_scenario
 
     params = G.node_parameters
 

@@ -31,8 +31,8 @@ def _cpt(args, timeout=300):
 
 
 def _seed(strategy: str) -> tuple[int, dict]:
-    from cpt_bringup.core.mission import run_mission
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.mission import run_mission
+    from cpt_mission.scenario import load_scenario
 
     sc = load_scenario("paper", [f"strategy={strategy}"])
     for seed in SEEDS:
@@ -59,9 +59,9 @@ def test_peer_strategy_through_the_graph_equals_the_runner(strategy, ros_domain,
     for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed", "method", "path_m", "path_total_m"):
         assert a[key] == b[key], (key, a[key], b[key])
     run = tmp_path / "run"
-    from cpt_bringup.core.layers import LAYERS, layers_for
-    from cpt_bringup.core.scenario import load_scenario
     from cpt_bringup.graph import run_logs
+    from cpt_mission.layers import LAYERS, layers_for
+    from cpt_mission.scenario import load_scenario
 
     wanted = {la.name for la in layers_for(load_scenario("paper", [f"strategy={strategy}"]))}
     # composed: one process for the mission's nodes and the viz observer; its log holds every node's lines

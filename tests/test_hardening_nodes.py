@@ -131,7 +131,7 @@ def test_lockstep_arbiter_takes_its_tick_only_from_the_simulators_clock(ros_cont
 def test_a_future_stamped_odometry_message_does_not_end_a_free_running_behavior(ros_context, spawn):
     """Issue 19: after one nav/odom stamped 1000 s ahead, a behavior rejected every real message as
     'stamp went backwards' for the rest of the run. Now it is rejected and counted; real data flows on."""
-    from cpt_bringup.core.layers import by_name
+    from cpt_mission.layers import by_name
 
     p = spawn([procs.executable(by_name("find_plume").executable), "--ros-args", "-p", "reliable_sensors:=true"])
     pr = Probe(ros_context)

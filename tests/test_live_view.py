@@ -18,7 +18,7 @@ OP_MESSAGE_DATA, OP_TIME = 0x01, 0x02
 
 
 def test_the_bridge_runs_in_the_viz_process_when_both_are_in_the_graph(tmp_path):
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.scenario import load_scenario
 
     scenario = load_scenario("paper", [])
     fox = ("127.0.0.1", 0)

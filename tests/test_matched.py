@@ -11,8 +11,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from cpt_bringup.errors import CptError
 from cpt_bringup.graph import Observer, _wait_up
+from cpt_mission.errors import CptError
 from cpt_ros.matched import ReadyReport, format_table, parse_table
 
 VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -18,8 +18,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpt_bringup import procs
-from cpt_bringup.core.layers import LAYERS, by_name
 from cpt_interfaces.msg import Concentration, GuidanceCommand
+from cpt_mission.layers import LAYERS, by_name
 from cpt_ros.waits import DiagnosticsLog, Lines, wait_until
 from cpt_ros.wire import quaternion_from_yaw
 

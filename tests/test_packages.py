@@ -32,8 +32,12 @@ DEP_KINDS = ("buildtool_depends", "build_depends", "build_export_depends", "buil
 ENTRY_POINT = re.compile(r"^\s*[\w.-]+\s*=\s*([\w.]+)\s*:")
 SKIP_DIRS = {"build", "install", "log", "__pycache__", ".pytest_cache"}
 # (package, cpt dependency) pairs that are needed without a Python import (e.g. executables or
-# share/ files of the dependency used at run time). Empty today; add a pair with a comment why.
-USED_WITHOUT_IMPORT: set[tuple[str, str]] = set()
+# share/ files of the dependency used at run time); add a pair with a comment why.
+USED_WITHOUT_IMPORT: set[tuple[str, str]] = {
+    # the launcher starts these packages' nodes (executables from the layer registry, cpt_viz_node)
+    ("cpt_bringup", "cpt_behaviors"), ("cpt_bringup", "cpt_declare"), ("cpt_bringup", "cpt_peers"),
+    ("cpt_bringup", "cpt_viz"),
+}
 
 
 @dataclass

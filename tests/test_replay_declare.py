@@ -13,8 +13,8 @@ from rclpy import create_node
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from cpt_bag.reader import BagReader
 from cpt_bringup import procs
-from cpt_bringup.bag.reader import BagReader
 from cpt_ros.waits import wait_until
 
 pytestmark = pytest.mark.graph

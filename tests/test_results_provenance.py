@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from cpt_bringup.core import results as R
-from cpt_bringup.core.scenario import get, load_scenario
+from cpt_experiments import results as R
+from cpt_mission.scenario import get, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = R.load_results(ROOT / "results")

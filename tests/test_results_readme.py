@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import results as R
+from cpt_bringup.cli.results import CPT
+from cpt_experiments import results as R
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -88,7 +89,7 @@ def test_check_exits_1_on_a_stale_page_and_0_on_the_shipped_manual(tmp_path, cap
 def test_run_batch_stores_the_command_summary_seeds_version_and_machine(tmp_path):
     b = R.Batch("tiny", "montecarlo", ("montecarlo", "--runs", "2", "--seed", "3", "--workers", "1", "--executor", "pool"), "a test",
                 figure="montecarlo.png")
-    path = R.run_batch(b, tmp_path, allow_dirty=True)  # what is stored, in any checkout (provenance: test_results_provenance)
+    path = R.run_batch(b, tmp_path, CPT, allow_dirty=True)  # what is stored, in any checkout (provenance: test_results_provenance)
     doc = json.loads(path.read_text())
     assert doc["command"] == "cpt montecarlo --runs 2 --seed 3 --workers 1 --executor pool"
     assert doc["summary"]["runs"] == 2 and doc["summary"]["seed"] == 3
@@ -99,7 +100,7 @@ def test_run_batch_stores_the_command_summary_seeds_version_and_machine(tmp_path
 def test_a_failing_batch_is_one_line_and_writes_nothing(tmp_path):
     b = R.Batch("bad", "montecarlo", ("montecarlo", "--runs", "0"), "fails")
     with pytest.raises(R.CptError, match="exited 2"):
-        R.run_batch(b, tmp_path, allow_dirty=True)
+        R.run_batch(b, tmp_path, CPT, allow_dirty=True)
     assert not (tmp_path / "bad.json").exists()
 
 

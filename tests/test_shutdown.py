@@ -27,7 +27,7 @@ SETS = ["behaviors.plume_map.enabled=true", "behaviors.geofence.enabled=true", "
 
 
 def _graph(tmp: Path, domain: int, composed: bool, monkeypatch) -> G.Graph:
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.scenario import load_scenario
 
     scenario = load_scenario("obstacles", SETS)
     params = G.node_parameters
@@ -113,7 +113,7 @@ def test_a_node_that_exits_with_a_traceback_is_a_fault(tmp_path):
     """The launcher's check (``Graph.faults``): a traceback in a node's log or a non-zero exit is
     reported even when the process is gone by the teardown; a clean exit is not, nor is a teardown
     its watchdog ended (``Graph.stuck_teardowns`` reports that one)."""
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_mission.scenario import load_scenario
 
     g = G.Graph(load_scenario("paper"), 1, tmp_path, 150)
     codes = {}

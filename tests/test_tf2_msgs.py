@@ -13,7 +13,7 @@ JAZZY_TFMESSAGE_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22
 def test_tfmessage_is_the_jazzy_type_and_bags_can_store_it():
     from tf2_msgs.msg import TFMessage
 
-    from cpt_bringup.bag import schema
+    from cpt_bag import schema
 
     assert TFMessage.__module__.startswith("tf2_msgs.msg")
     assert schema.type_hash("tf2_msgs/msg/TFMessage") == JAZZY_TFMESSAGE_HASH

@@ -3,7 +3,7 @@
 <package format="3">
   <name>cpt_bringup</name>
   <version>0.1.0</version>
-  <description>cpt command line, graph launcher, in-process mission runner, Monte Carlo, bag record/replay, scenarios.</description>
+  <description>cpt command line and graph launcher: the mission's nodes as processes or one composed process, live view (Foxglove), relay and recorder nodes.</description>
   <maintainer email="cpt-dev@example.org">cpt developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -20,6 +20,9 @@
   <exec_depend>cpt_peers</exec_depend>
   <exec_depend>cpt_vision</exec_depend>
   <exec_depend>cpt_viz</exec_depend>
+  <exec_depend>cpt_mission</exec_depend>
+  <exec_depend>cpt_bag</exec_depend>
+  <exec_depend>cpt_experiments</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

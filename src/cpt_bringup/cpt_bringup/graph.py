@@ -35,9 +35,9 @@ from typing import IO
 import yaml
 
 from cpt_bringup import procs
-from cpt_bringup.core import layers as L
-from cpt_bringup.core import params as P
-from cpt_bringup.errors import CptError
+from cpt_mission import layers as L
+from cpt_mission import params as P
+from cpt_mission.errors import CptError
 from cpt_ros import topics as T
 from cpt_ros.matched import EXPECT_PARAMETER, READY_TOPIC, ReadyLog, format_table
 from cpt_ros.node_options import EXECUTOR_ENV, TEARDOWN_LIMIT_S, TEARDOWN_SIGNAL

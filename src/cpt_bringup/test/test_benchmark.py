@@ -10,9 +10,9 @@ import math
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import benchmark as bm
-from cpt_bringup.core import montecarlo as mc
-from cpt_bringup.core.scenario import load_scenario
+from cpt_experiments import benchmark as bm
+from cpt_experiments import montecarlo as mc
+from cpt_mission.scenario import load_scenario
 
 CELL_KEYS = ["strategy", "scenario", "runs", "success_rate", "spurious", "over_time", "mean_error_m", "mean_t_d_s",
              "mean_t_mission_s", "mean_path_m", "arrival_radius_m", "arrival_rate", "never_arrived",

@@ -11,8 +11,8 @@ declare node the Declare-Source fields and ``declare.*``.
 import pytest
 
 from cpt_bringup.cli.main import main
-from cpt_bringup.core import params as P
-from cpt_bringup.core.scenario import ScenarioError, load_scenario, parse_set
+from cpt_mission import params as P
+from cpt_mission.scenario import ScenarioError, load_scenario, parse_set
 from cpt_ros.fields import FieldError, bad_value_message
 
 BAD_VALUES: list[tuple[str, str, str | None]] = [

@@ -36,7 +36,7 @@ def test_cpt_verify_bad_pattern_is_a_user_error(tmp_path, capsys, frame_empty):
 def test_cpt_verify_bag_verifies_each_image_and_warns_on_a_bad_one(tmp_path, capsys, frame_with_source, frame_empty):
     from sensor_msgs.msg import Image
 
-    from cpt_bringup.bag.writer import BagWriter
+    from cpt_bag.writer import BagWriter
 
     def msg(rgb, encoding="rgb8"):
         h, w, _ = rgb.shape

@@ -10,10 +10,10 @@ import yaml
 
 from cpt_bringup.cli import benchmark as bm_cli
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import params as P
-from cpt_bringup.core import sweep
-from cpt_bringup.core.mission import Mission
-from cpt_bringup.core.scenario import load_scenario, load_scenario_text
+from cpt_experiments import sweep
+from cpt_mission import params as P
+from cpt_mission.mission import Mission
+from cpt_mission.scenario import load_scenario, load_scenario_text
 
 PAPER_DECLARE = load_scenario("paper")["declare"]
 #: a peer rule unlike the paper's, so every front end shows which one it used

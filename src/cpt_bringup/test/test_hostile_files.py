@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from cpt_bringup.bag import BagReader, BagWriter
-from cpt_bringup.bag.reader import MAGIC
+from cpt_bag import BagReader, BagWriter
+from cpt_bag.reader import MAGIC
 from cpt_bringup.cli.main import main as cpt_main
 from cpt_ros.waits import DEADLINE_S
 
@@ -74,7 +74,7 @@ def test_a_fifo_as_scenario_does_not_block(tmp_path, capsys):
 
 
 # A folder where a file is expected (issue 24): every command that reads a scenario or another input
-# file goes through one check (cpt_bringup.files.open_regular), so each says so in one line, exit 2.
+# file goes through one check (cpt_mission.files.open_regular), so each says so in one line, exit 2.
 SCENARIO_COMMANDS = [
     ["mission"], ["montecarlo", "--runs", "1", "--executor", "pool", "--out", "{tmp}/mc"],
     ["sweep", "--grid", "declare.eps_t=4,6", "--runs", "1", "--out", "{tmp}/sw"],
@@ -113,7 +113,7 @@ def test_a_folder_or_fifo_as_image_is_one_line(tmp_path, capsys):
 
 
 def test_a_resumed_store_whose_table_is_a_folder_is_one_line(tmp_path, capsys):
-    from cpt_bringup.core import sweep as sw
+    from cpt_experiments import sweep as sw
 
     sw.open_run("sweep", tmp_path / "run", False, "paper", [], ["declare.n_dec=4,6"], 1, 0)
     table = tmp_path / "run" / "store" / "missions.csv"

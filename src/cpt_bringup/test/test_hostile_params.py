@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import scenario as scn
+from cpt_mission import scenario as scn
 
 
 def run(capsys, *args) -> tuple[int, str, str]:
@@ -102,7 +102,7 @@ def test_a_huge_scenario_file_is_refused_by_size(tmp_path, capsys):
 @pytest.fixture
 def no_missions(monkeypatch):
     """Fail the test if any mission starts: the path must be refused before."""
-    import cpt_bringup.core.mission as mission_mod
+    import cpt_mission.mission as mission_mod
 
     def boom(*a, **k):
         raise AssertionError("a mission ran before the output path was checked")
@@ -166,7 +166,7 @@ def _mc(tmp_path, *extra) -> list[str]:
 
 
 def test_the_pool_stores_each_mission_and_an_output_error_loses_none(tmp_path, capsys, monkeypatch):
-    from cpt_bringup.core import montecarlo as mc
+    from cpt_experiments import montecarlo as mc
 
     real = mc.write_outputs
     monkeypatch.setattr(mc, "write_outputs", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
@@ -175,7 +175,7 @@ def test_the_pool_stores_each_mission_and_an_output_error_loses_none(tmp_path, c
     stored = (tmp_path / "mc" / "store" / "missions.csv").read_text().splitlines()
     assert len(stored) == 4  # header + 3 missions
     monkeypatch.setattr(mc, "write_outputs", real)
-    import cpt_bringup.core.mission as mission_mod
+    import cpt_mission.mission as mission_mod
 
     monkeypatch.setattr(mission_mod, "run_mission", lambda *a, **k: pytest.fail("a stored mission ran again"))
     code, out, err = run(capsys, "montecarlo", "--resume", tmp_path / "mc", "--executor", "pool", "--json")

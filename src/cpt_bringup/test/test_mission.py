@@ -8,9 +8,9 @@ import json
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import montecarlo as mc
-from cpt_bringup.core.mission import Mission, run_mission
-from cpt_bringup.core.scenario import load_scenario
+from cpt_experiments import montecarlo as mc
+from cpt_mission.mission import Mission, run_mission
+from cpt_mission.scenario import load_scenario
 
 SUMMARY_KEYS = {"runs", "success", "spurious", "over_time", "success_rate", "mean_error_m", "mean_dx_m",
                 "mean_dy_m", "within_2m", "within_2_5m", "within_5_10m", "mean_t_d_s", "mean_t_mission_s", "wall_s"}
@@ -152,7 +152,7 @@ def test_rocks_block_the_vehicle_in_the_obstacles_scenario():
     # and the mission JSON counts the contact (the avoid layer is not asked here)
     import math
 
-    from cpt_bringup.core import params as P
+    from cpt_mission import params as P
     from cpt_sim.core.pipeline import SimMission
 
     sim = SimMission(P.sim_params(load_scenario("obstacles"), 1))
@@ -170,7 +170,7 @@ def test_rocks_block_the_vehicle_in_the_obstacles_scenario():
 
 
 def test_bad_obstacle_spec_is_a_one_line_scenario_error():
-    from cpt_bringup.core.scenario import ScenarioError
+    from cpt_mission.scenario import ScenarioError
 
     with pytest.raises(ScenarioError, match="obstacles"):
         load_scenario("paper", ["obstacles=[{kind: rock, center: [1, 2], radius: -1}]"])
@@ -182,8 +182,8 @@ def test_a_mission_runs_its_process_blas_on_one_thread():
     import subprocess
     import sys
 
-    code = ("import json, threadpoolctl; from cpt_bringup.core.mission import Mission; "
-            "from cpt_bringup.core.scenario import load_scenario; Mission(load_scenario('paper', []), 1); "
+    code = ("import json, threadpoolctl; from cpt_mission.mission import Mission; "
+            "from cpt_mission.scenario import load_scenario; Mission(load_scenario('paper', []), 1); "
             "print(json.dumps([i['num_threads'] for i in threadpoolctl.threadpool_info() if i['user_api'] == 'blas']))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     threads = json.loads(out)

@@ -9,7 +9,7 @@ import random
 import pytest
 
 from cpt_bringup import graph as G
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 
 def _hold(folder, domains):

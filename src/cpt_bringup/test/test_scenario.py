@@ -2,7 +2,7 @@
 
 import pytest
 
-from cpt_bringup.core.scenario import ScenarioError, builtin_names, load_scenario, load_scenario_text, parse_set
+from cpt_mission.scenario import ScenarioError, builtin_names, load_scenario, load_scenario_text, parse_set
 
 
 def test_paper_scenario_carries_the_papers_values():
@@ -79,7 +79,7 @@ def test_paper_is_a_builtin():
 
 def test_paper_yaml_has_no_numbers_hidden_in_strings():
     """YAML 1.1 reads 8.3e8 as a string; every string value of the schema must be a real word."""
-    from cpt_bringup.core.scenario import _paths, get
+    from cpt_mission.scenario import _paths, get
 
     s = load_scenario()
     for path in _paths(s):

@@ -8,10 +8,10 @@ import json
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_bringup.core import sweep as sw
-from cpt_bringup.core.mission import run_mission
-from cpt_bringup.core.scenario import load_scenario
-from cpt_bringup.errors import CptError
+from cpt_experiments import sweep as sw
+from cpt_mission.errors import CptError
+from cpt_mission.mission import run_mission
+from cpt_mission.scenario import load_scenario
 
 
 def test_grid_range_includes_the_stop_and_keeps_decimal_steps_exact():
@@ -71,7 +71,7 @@ def test_bad_grid_key_or_value_is_the_scenarios_one_line_error(grid, sets, fragm
 
 def test_cells_share_the_mission_seeds_of_montecarlo():
     plan = sw.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 7)
-    from cpt_bringup.core.montecarlo import mission_seeds
+    from cpt_experiments.montecarlo import mission_seeds
 
     assert plan.seeds == mission_seeds(7, 3)
     assert [j[2] for j in sw.Run(plan, None, [], set()).pending] == mission_seeds(7, 3) * 2

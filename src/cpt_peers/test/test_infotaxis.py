@@ -78,7 +78,7 @@ def test_the_calibrated_model_is_its_profiles_in_the_flows_frame(flow, spread):
 def test_the_calibrated_model_is_the_narrow_ribbon_the_simulator_measures():
     """The issue's numbers: near the source the simulator detects ~0.73 of the samples on the axis and
     none 2.5 m across or up-flow; the fitted Vergassola cone says 0.41 and 0.22 there
-    (``src/cpt_bringup/test/test_peer_model.py`` measures the simulator itself)."""
+    (``src/cpt_experiments/test/test_peer_model.py`` measures the simulator itself)."""
     p = EncounterParams()
     h = lambda m, a, c: detection_probability(m, a, c, np.zeros(1), np.zeros(1), *FLOW, 0.8)[0]  # noqa: E731
     assert h(p, 0.5, 0.0) > 0.65 and h(p, 1.0, 0.0) > 0.5

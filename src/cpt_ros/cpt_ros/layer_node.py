@@ -255,7 +255,7 @@ class LayerNode(Node):
 
 class ReportingLayerNode(LayerNode):
     """A layer node that also publishes its core's reports, generated from ``OUTPUTS`` as the runner
-    routes them (``cpt_bringup.core.mission``): after each step, before the tick's command,
+    routes them (``cpt_mission.mission``): after each step, before the tick's command,
 
     * ``lcdp`` -> cpt/lcdp (``codec.lcdp_to_msg``, ``emitted`` = the tick; QoS ``EVENTS``, so a late reader
       gets the mission's LCDPs so far), for Declare-Source and the sim;

@@ -171,7 +171,7 @@ def test_obstacles_yaml_is_read_as_a_scenario_file_is():
 
 
 def test_the_simulator_nodes_obstacles_parameter_refuses_a_huge_rock_in_one_line():
-    """-p obstacles_yaml:=... says what a scenario file says for it (cpt_bringup's test_scenario.py)."""
+    """-p obstacles_yaml:=... says what a scenario file says for it (cpt_bringup's test_scenario.py, through the CLI)."""
     from cpt_sim.nodes.sim_node import _parse_obstacles
 
     with pytest.raises(SystemExit) as e:
@@ -189,7 +189,7 @@ def test_the_largest_allowed_geometry_computes_without_overflow():
 
 
 def test_builtin_obstacles_scenario_parses_and_keeps_home_and_source_clear():
-    text = (resources.files("cpt_bringup") / "scenarios" / "obstacles.yaml").read_text()
+    text = (resources.files("cpt_mission") / "scenarios" / "obstacles.yaml").read_text()
     sc = yaml.safe_load(text)
     obs = parse_obstacles(sc["obstacles"])
     assert obs.rocks and obs.kelp
@@ -202,7 +202,7 @@ def test_builtin_obstacles_scenario_parses_and_keeps_home_and_source_clear():
 
 # ---- the fast paths (bounding-box prefilters, cached arrays) against straightforward references ----
 def _scenario_obstacles() -> Obstacles:
-    text = (resources.files("cpt_bringup") / "scenarios" / "obstacles.yaml").read_text()
+    text = (resources.files("cpt_mission") / "scenarios" / "obstacles.yaml").read_text()
     return parse_obstacles(yaml.safe_load(text)["obstacles"])
 
 

@@ -6,7 +6,7 @@ core serves the in-process mission runner (all inputs stamped with the tick, so 
 and the ROS arbiter node (free-running: a behavior silent for longer than its timeout is masked, as
 in ros-teleop/twist_mux).
 
-The order of the layers (low → high) is data: the layer registry (``cpt_bringup.core.layers``)
+The order of the layers (low → high) is data: the layer registry (``cpt_mission.layers``)
 gives it to the runner and, as the ``inputs`` parameter, to the arbiter node.
 """
 

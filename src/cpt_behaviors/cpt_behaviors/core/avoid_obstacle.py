@@ -81,7 +81,7 @@ class AvoidObstacleParams:
     heading_step : spacing of the candidate headings, rad. Default 5° (72 candidates).
     turn_rate : rad/s the path prediction assumes, the vehicle's maximum yaw rate. Default 1.0
         (vehicle.max_turn_rate of the paper scenario: 2 m turn radius at 2 m/s); a scenario sets it
-        from its vehicle.max_turn_rate (cpt_bringup.core.params), never separately.
+        from its vehicle.max_turn_rate (cpt_mission.params), never separately.
     path_step : m between samples of a predicted path. Default 1.0: between two samples the path is
         still ≥ sqrt(clearance² − 0.5²) = 1.94 m from every return.
     min_speed : m/s commanded when no heading is free at the wanted speed (a tighter turn, radius

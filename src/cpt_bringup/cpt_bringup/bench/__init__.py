@@ -1,6 +1,4 @@
-"""Benchmarks of `cpt bench`.
+"""Benchmarks of `cpt bench` that run the ROS graph (they need the launcher, so they live beside it).
 
-Each module here defines ``KEYS`` (the JSON keys it reports, docs/benchmarks.md) and
-``run(quick: bool) -> dict`` returning those keys plus any detail keys (prefixed with the
-module name). Baselines are measured in the same process, so ratios are comparable.
+The same contract as ``cpt_experiments.bench``: ``KEYS`` and ``run(quick: bool) -> dict``.
 """

@@ -32,8 +32,8 @@ def _mission(scenario: dict, seed: int, tmp: Path, tag: str, record: bool = Fals
 
 
 def run(quick: bool) -> dict:
-    from cpt_bringup.bench.bag import measure_record_overhead
-    from cpt_bringup.core.scenario import load_scenario
+    from cpt_experiments.bench.bag import measure_record_overhead
+    from cpt_mission.scenario import load_scenario
     from cpt_ros import discovery
 
     os.environ.update(discovery.settings())

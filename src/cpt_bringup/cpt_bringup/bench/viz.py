@@ -67,8 +67,8 @@ def watch(port: int, stop: threading.Event, counts: dict) -> None:
 
 
 def run(quick: bool) -> dict:
-    from cpt_bringup.core.scenario import load_scenario
     from cpt_bringup.graph import run_graph
+    from cpt_mission.scenario import load_scenario
     from cpt_ros import discovery
 
     os.environ.update(discovery.settings())

@@ -16,7 +16,7 @@ import stat
 from collections.abc import Callable
 from pathlib import Path
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 from cpt_ros.fields import FieldError, FieldSpec, validate_value
 
 #: what matplotlib writes for cpt's figures (``--plot``)
@@ -61,7 +61,7 @@ def add_scenario_arguments(p, seed_default: int = 1) -> None:
 
 
 def scenario_from_args(args) -> dict:
-    from cpt_bringup.core.scenario import ScenarioError, load_scenario
+    from cpt_mission.scenario import ScenarioError, load_scenario
 
     try:
         return load_scenario(args.scenario, args.sets)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "bag"
 HELP = "inspect a bag: `cpt bag info BAG.mcap`, `cpt bag repair IN OUT`, `cpt bag render BAG.mcap --png F`"
@@ -48,8 +48,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.info import bag_info, format_info
+    from cpt_bag.errors import BagError
+    from cpt_bag.info import bag_info, format_info
 
     if getattr(args, "bag_command", None) == "render":
         return _render(args)
@@ -68,8 +68,8 @@ def run(args) -> int:
 def _repair(args) -> int:
     from pathlib import Path
 
-    from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.repair import repair
+    from cpt_bag.errors import BagError
+    from cpt_bag.repair import repair
     from cpt_bringup.cli._common import output_file
 
     out = output_file("OUT", args.out, (".mcap",))
@@ -92,9 +92,9 @@ def _repair(args) -> int:
 def _render(args) -> int:
     from pathlib import Path
 
-    from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.reader import BagReader
-    from cpt_bringup.bag.render import picture_of, render_png, title_of
+    from cpt_bag.errors import BagError
+    from cpt_bag.reader import BagReader
+    from cpt_bag.render import picture_of, render_png, title_of
     from cpt_bringup.cli._common import check_dpi, output_file
     from cpt_bringup.progress import Progress
 

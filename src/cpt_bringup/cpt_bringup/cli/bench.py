@@ -8,12 +8,13 @@ import pkgutil
 import sys
 import time
 
-from cpt_bringup import bench as bench_pkg
+from cpt_bringup import bench as graph_benches
+from cpt_experiments import bench as benches
 
 COMMAND = "bench"
 HELP = "measure speed: simulator step, graph real-time factor, bag reading, vision fps, plume map, Monte Carlo"
 DESCRIPTION = (
-    "Runs each benchmark in cpt_bringup.bench and prints its figures. --json prints one JSON "
+    "Runs each benchmark in cpt_experiments.bench and cpt_bringup.bench and prints its figures. --json prints one JSON "
     "object whose keys include sim_step_us, sim_realtime_factor, sim_speedup_vs_loop, "
     "graph_realtime_factor, bag_read_msgs_per_s, record_overhead, vision_fps, viz_overhead, foxglove_overhead, "
     "live_view_overhead (a watched --foxglove view against no view: bounded at 15 %), "
@@ -35,10 +36,12 @@ def add_arguments(p):
 
 
 def modules(only=None):
-    for info in sorted(pkgutil.iter_modules(bench_pkg.__path__), key=lambda i: i.name):
-        if info.name.startswith("_") or (only and info.name not in only):
+    """Every benchmark module by name: the experiments' and the graph's (those need the launcher)."""
+    found = [(info.name, pkg) for pkg in (benches, graph_benches) for info in pkgutil.iter_modules(pkg.__path__)]
+    for name, pkg in sorted(found):
+        if name.startswith("_") or (only and name not in only):
             continue
-        yield info.name, importlib.import_module(f"{bench_pkg.__name__}.{info.name}")
+        yield name, importlib.import_module(f"{pkg.__name__}.{name}")
 
 
 def run(args) -> int:

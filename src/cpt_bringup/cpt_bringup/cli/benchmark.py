@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from cpt_bringup.cli._common import check_seed
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "benchmark"
 HELP = "compare strategies (paper, surge-cast, surge-spiral, infotaxis, particle filter) over scenarios"
@@ -35,7 +35,7 @@ DESCRIPTION = (
 
 
 def add_arguments(p):
-    from cpt_bringup.core.montecarlo import default_workers
+    from cpt_experiments.montecarlo import default_workers
 
     p.add_argument("--strategies", default=None, metavar="A,B,...",
                    help="strategies to compare (default: all of them, the paper's first)")
@@ -56,7 +56,7 @@ def add_arguments(p):
 
 
 def _strategies(text: str | None) -> list[str]:
-    from cpt_bringup.core.layers import STRATEGIES
+    from cpt_mission.strategies import STRATEGIES
 
     if text is None:
         return list(STRATEGIES)
@@ -76,7 +76,7 @@ def _cells(items: list[str], sets: list[str], strategies: list[str]) -> tuple[li
     before any mission runs. Each cell's scenario is loaded with its ``strategy`` set, as
     ``cpt mission --set strategy=...`` loads it, so a peer declares with its own rule unless
     ``--set declare.*`` says otherwise (``scenario.resolve_declare``)."""
-    from cpt_bringup.core.scenario import ScenarioError, load_scenario
+    from cpt_mission.scenario import ScenarioError, load_scenario
 
     names = [n.strip() for item in items for n in item.split(",") if n.strip()]
     if not names:
@@ -115,8 +115,8 @@ def _cpu_s() -> float:
 
 
 def run(args) -> int:
-    from cpt_bringup.core import benchmark as bm
-    from cpt_bringup.core import montecarlo as mc
+    from cpt_experiments import benchmark as bm
+    from cpt_experiments import montecarlo as mc
 
     if args.runs < 1:
         raise CptError(f"--runs {args.runs}: expected at least 1")

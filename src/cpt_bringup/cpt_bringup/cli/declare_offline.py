@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "declare-offline"
 HELP = "recompute the declaration from a bag's LCDPs (or raw sensors) with other parameters"
@@ -29,9 +29,9 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.offline import declare_offline
-    from cpt_bringup.core.scenario import ScenarioError
+    from cpt_bag.errors import BagError
+    from cpt_bag.offline import declare_offline
+    from cpt_mission.scenario import ScenarioError
 
     try:
         from pathlib import Path

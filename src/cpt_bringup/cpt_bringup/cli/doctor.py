@@ -7,7 +7,7 @@ import sys
 import time
 
 from cpt_bringup.cli._common import SECONDS, number
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "doctor"
 HELP = "check the ROS 2 toolchain: cpt_interfaces, serialisation, a two-process exchange"

@@ -8,7 +8,7 @@ import sys
 
 from cpt_bringup.cli import _common as arg
 from cpt_bringup.cli._common import add_scenario_arguments, check_launch_outputs, check_seed, scenario_from_args
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 _NS = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 

@@ -11,7 +11,7 @@ import threading
 
 import cpt_bringup
 from cpt_bringup import cli as cli_pkg
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 
 def _subcommand_modules():

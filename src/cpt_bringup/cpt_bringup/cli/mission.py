@@ -22,7 +22,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from cpt_bringup.core.mission import Mission
+    from cpt_mission.mission import Mission
 
     check_seed(args.seed)
     if args.plot:
@@ -31,7 +31,7 @@ def run(args) -> int:
     mission = Mission(scenario, args.seed, trace=bool(args.plot))
     result = mission.run()
     if args.plot:
-        from cpt_bringup.core.plots import plot_mission
+        from cpt_experiments.plots import plot_mission
 
         plot_mission(mission, args.plot)
     if args.json:

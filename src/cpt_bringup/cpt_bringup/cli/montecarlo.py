@@ -9,7 +9,7 @@ from pathlib import Path
 
 from cpt_bringup.cli._common import add_scenario_arguments, check_seed
 from cpt_bringup.cli.sweep import add_dask_arguments, check_dask_arguments, out_dir
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "montecarlo"
 HELP = "run N missions in parallel and print Table I beside the paper's"
@@ -42,8 +42,8 @@ def _finish(args, out: Path, plan, rows: list[dict], wall: float, workers: int |
             interrupted: bool) -> int:
     """summary.json, table1.txt, missions.csv and the figures, built from the stored missions (so
     both executors write the same files, and a failure here loses nothing: --resume rebuilds them)."""
-    from cpt_bringup.core import montecarlo as mc
-    from cpt_bringup.core.sweep import results_by_cell, write_missions_csv
+    from cpt_experiments import montecarlo as mc
+    from cpt_experiments.sweep import results_by_cell, write_missions_csv
 
     scenario = plan.base
     results = results_by_cell(rows, plan)[0]
@@ -70,7 +70,7 @@ def _finish(args, out: Path, plan, rows: list[dict], wall: float, workers: int |
 
 def _execute_pool(run_, workers: int) -> tuple[bool, float]:
     """The pending missions of ``run_`` on the local multiprocessing pool, each stored as it finishes."""
-    from cpt_bringup.core import montecarlo as mc
+    from cpt_experiments import montecarlo as mc
 
     pending = run_.pending
     progress = mc.Progress(run_.plan.total, stream=sys.stderr, done=len(run_.done))
@@ -93,8 +93,8 @@ def _execute_pool(run_, workers: int) -> tuple[bool, float]:
 
 def run(args) -> int:
     from cpt_bringup.cli._common import output_dir
-    from cpt_bringup.core import montecarlo as mc
-    from cpt_bringup.core import sweep as sw
+    from cpt_experiments import montecarlo as mc
+    from cpt_experiments import sweep as sw
 
     if args.executor == "pool":
         for flag in ("scheduler", "batch"):

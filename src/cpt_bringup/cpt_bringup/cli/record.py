@@ -6,7 +6,7 @@ import os
 import time
 
 from cpt_bringup.cli._common import DOMAIN, SECONDS, number
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "record"
 HELP = "record topics of a running graph to BAG.mcap (like `ros2 bag record`)"
@@ -61,7 +61,7 @@ def run(args) -> int:
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
-    from cpt_bringup.bag.errors import BagError
+    from cpt_bag.errors import BagError
     from cpt_bringup.cli._common import output_file
 
     path = output_file("BAG", args.bag, (".mcap",))
@@ -71,7 +71,7 @@ def run(args) -> int:
     if args.scenario or args.sets:
         import yaml
 
-        from cpt_bringup.core.scenario import ScenarioError, load_scenario
+        from cpt_mission.scenario import ScenarioError, load_scenario
 
         try:
             scenario_yaml = yaml.safe_dump(load_scenario(args.scenario, args.sets), sort_keys=False)

@@ -6,7 +6,7 @@ import os
 import sys
 
 from cpt_bringup.cli._common import DOMAIN, number
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "replay"
 HELP = "republish a bag (recorded QoS, /clock from log_time) so live nodes run on its time"
@@ -37,8 +37,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.reader import BagReader
+    from cpt_bag.errors import BagError
+    from cpt_bag.reader import BagReader
 
     try:
         reader = BagReader(args.bag)
@@ -48,7 +48,7 @@ def run(args) -> int:
         if reader.message_count == 0:
             raise CptError(f"{args.bag}: truncated bag with no complete message ({reader.recovery.describe()})")
         print(f"cpt replay: warning: truncated bag: {reader.recovery.describe()}", file=sys.stderr)
-    from cpt_bringup.bag.replayer import Replayer
+    from cpt_bag.replayer import Replayer
 
     try:  # everything about the bag is checked before DDS starts
         Replayer.plan(reader, args.topics, args.clock)

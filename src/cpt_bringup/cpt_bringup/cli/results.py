@@ -5,7 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
+
+#: how `cpt results` runs each batch's command: this interpreter, this command line
+CPT = (sys.executable, "-m", "cpt_bringup.cli.main")
 
 COMMAND = "results"
 HELP = "regenerate every figure the README and the manual quote (results/*.json, figures, their marked sections)"
@@ -44,7 +47,7 @@ def _readme(path: str) -> tuple[Path, str]:
 
 
 def run(args) -> int:
-    from cpt_bringup.core import results as R
+    from cpt_experiments import results as R
 
     if args.list:
         for b in R.BATCHES:
@@ -67,7 +70,7 @@ def run(args) -> int:
         for i, b in enumerate(batches, 1):
             print(f"cpt results: [{i}/{len(batches)}] {b.name}: {b.command}  (~{b.minutes:.0f} min; "
                   f"{total - done_min:.0f} min left)", file=sys.stderr, flush=True)
-            path = R.run_batch(b, results_dir, allow_dirty=args.allow_dirty)
+            path = R.run_batch(b, results_dir, CPT, allow_dirty=args.allow_dirty)
             done_min += b.minutes
             print(f"cpt results: wrote {path}", file=sys.stderr, flush=True)
     results = R.load_results(results_dir)
@@ -94,7 +97,7 @@ def run(args) -> int:
 
 
 def _changed(old: str, new: str) -> list[str]:
-    from cpt_bringup.core.results import MARK
+    from cpt_experiments.results import MARK
 
     a = {m.group("name"): m.group(0) for m in MARK.finditer(old)}
     b = {m.group("name"): m.group(0) for m in MARK.finditer(new)}

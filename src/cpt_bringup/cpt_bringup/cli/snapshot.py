@@ -6,7 +6,7 @@ import math
 import sys
 from pathlib import Path
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "snapshot"
 HELP = "draw the simulated plume (filaments), flow arrows and source at mission time t to a PNG"
@@ -37,15 +37,15 @@ def world_params_from(scenario: str, sets: list[str]):
     Returns (params, note, t_max); note says where the parameters came from when not from a scenario.
     """
     try:
-        from cpt_bringup.core.scenario import load_scenario, world_params
+        from cpt_mission.scenario import load_scenario, world_params
     except ImportError:  # the loader and its WorldParams mapping may live in different modules
         try:
-            from cpt_bringup.core.params import world_params
-            from cpt_bringup.core.scenario import load_scenario
+            from cpt_mission.params import world_params
+            from cpt_mission.scenario import load_scenario
         except ImportError:
             from cpt_sim.core.params import WorldParams
 
-            note = "no scenario loader yet (cpt_bringup.core.scenario): using the simulator's default (paper) parameters"
+            note = "no scenario loader yet (cpt_mission.scenario): using the simulator's default (paper) parameters"
             if scenario not in (None, "paper") or sets:
                 note += f"; --scenario {scenario} / --set ignored"
             return WorldParams(), note, 1000.0

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "sweep"
 HELP = "run a parameter grid (N seeded missions per cell) on Dask; heat maps and the best cell"
@@ -66,7 +66,7 @@ def scheduler_of(args) -> str | None:
 
 def check_dask_arguments(args) -> tuple[str | None, int]:
     """The scheduler address (or None) and the local worker count, with one-line errors."""
-    from cpt_bringup.core.montecarlo import default_workers
+    from cpt_experiments.montecarlo import default_workers
 
     scheduler = scheduler_of(args)
     if args.workers is not None and args.workers < 1:
@@ -101,7 +101,7 @@ def _parse_heatmap(text: str | None) -> tuple[str, str] | None:
 
 
 def _parse_at(items: list[str]) -> dict:
-    from cpt_bringup.core.scenario import ScenarioError, parse_set
+    from cpt_mission.scenario import ScenarioError, parse_set
 
     out = {}
     for item in items:
@@ -124,7 +124,7 @@ def cell_line(label: str, s: dict) -> str:
 
 
 def run(args) -> int:
-    from cpt_bringup.core import sweep as sw
+    from cpt_experiments import sweep as sw
 
     out, resume = out_dir(args, COMMAND)
     scheduler, workers = check_dask_arguments(args)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "verify"
 HELP = "fuzzy colour Source-Verification of an image (or --eval: score it on a generated labelled set)"
@@ -72,7 +72,7 @@ def read_image(path: Path) -> np.ndarray:
     """RGB uint8 H×W×3 from an image file; CptError if it is missing or not an image."""
     import cv2
 
-    from cpt_bringup.files import NotAFile, open_regular
+    from cpt_mission.files import NotAFile, open_regular
 
     try:
         open_regular(path).close()  # cv2.imread would block on a FIFO and say nothing of a folder
@@ -91,8 +91,8 @@ def read_image(path: Path) -> np.ndarray:
 def bag_frames(path: Path, topic: str) -> Iterator[tuple[float, np.ndarray | Exception]]:
     """(log time s, RGB frame) of the sensor_msgs/Image messages on ``topic``; a message that does
     not decode, or is not a valid image, gives its error instead of a frame (the others still count)."""
-    from cpt_bringup.bag.errors import BagError
-    from cpt_bringup.bag.reader import BagReader, topic_list
+    from cpt_bag.errors import BagError
+    from cpt_bag.reader import BagReader, topic_list
     from cpt_vision.core.image import ImageError, rgb_from_buffer
 
     try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from cpt_bringup.cli._common import DOMAIN, SECONDS, number
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 
 COMMAND = "view"
 HELP = "serve a running graph's topics to Foxglove over its WebSocket protocol (like foxglove_bridge)"

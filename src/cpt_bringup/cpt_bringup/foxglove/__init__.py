@@ -12,7 +12,7 @@ import errno
 import ipaddress
 import socket
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
 from cpt_ros.node_options import VIEW_RATE_HZ
 
 __all__ = ["DEFAULT_HOST", "DEFAULT_MAX_RATE", "DEFAULT_PORT", "check_host", "check_port"]

@@ -36,9 +36,9 @@ from collections.abc import Callable, Iterable
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 
-from cpt_bringup.bag import qos as qos_mod
-from cpt_bringup.bag import schema as schema_mod
-from cpt_bringup.bag.errors import BagError
+from cpt_bag import qos as qos_mod
+from cpt_bag import schema as schema_mod
+from cpt_bag.errors import BagError
 from cpt_bringup.foxglove import DEFAULT_MAX_RATE
 
 __all__ = ["FoxgloveBridge", "HIDDEN"]
@@ -131,7 +131,7 @@ class FoxgloveBridge:
         return added
 
     def _advertise(self, name: str, type_name: str, latched: bool) -> bool:
-        from cpt_bringup.core.msgtypes import get_message_class
+        from cpt_bag.msgtypes import get_message_class
 
         try:
             get_message_class(type_name)
@@ -150,7 +150,7 @@ class FoxgloveBridge:
     # -- in-process topics -------------------------------------------------------------------------------
     def offer(self, topic: str, msg_type, latched: bool = False) -> None:
         """``topic`` (fully qualified) is produced in this process: advertised now, fed by ``feed``."""
-        from cpt_bringup.core.msgtypes import type_name
+        from cpt_bag.msgtypes import type_name
 
         self.local.add(topic)
         if topic not in self.channels:
@@ -180,7 +180,7 @@ class FoxgloveBridge:
     # -- subscriptions (executor thread) ---------------------------------------------------------------
     def reconcile(self) -> None:
         """Subscribe to the topics clients want, drop the rest, resend latched state, broadcast time."""
-        from cpt_bringup.core.msgtypes import get_message_class
+        from cpt_bag.msgtypes import get_message_class
 
         with self.lock:
             wanted = {t for t, n in self.wanted.items() if n > 0}

@@ -1,1 +1,1 @@
-"""Thin rclpy wrappers around cpt_bringup.core."""
+"""Thin rclpy wrappers: relay, recorder, Foxglove bridge and live view nodes of the graph."""

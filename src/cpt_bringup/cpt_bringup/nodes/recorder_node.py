@@ -1,6 +1,6 @@
 """cpt_recorder_node: record topics to a rosbag2-compatible MCAP bag (like `ros2 bag record`).
 
-A thin rclpy wrapper over ``cpt_bringup.bag``: parameters, a discovery timer, a chunk-flush timer,
+A thin rclpy wrapper over ``cpt_bag``: parameters, a discovery timer, a chunk-flush timer,
 and a clean close (summary + Statistics) on SIGINT/SIGTERM. A ``kill -9`` loses at most the open
 chunk, ≤ ``chunk_interval`` s of log time.
 """
@@ -16,8 +16,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from cpt_bringup.bag.recorder import DEPTH, Recorder
-from cpt_bringup.bag.writer import SCENARIO_METADATA, BagWriter
+from cpt_bag.recorder import DEPTH, Recorder
+from cpt_bag.writer import SCENARIO_METADATA, BagWriter
 from cpt_ros.matched import attach
 from cpt_ros.node import end_command, ros_session
 
@@ -44,7 +44,7 @@ class RecorderNode(Node):
         if scenario_file and not scenario_yaml:
             import yaml
 
-            from cpt_bringup.core.scenario import ScenarioError, load_scenario
+            from cpt_mission.scenario import ScenarioError, load_scenario
 
             try:
                 scenario_yaml = yaml.safe_dump(load_scenario(scenario_file), sort_keys=False)

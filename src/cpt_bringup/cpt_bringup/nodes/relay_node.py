@@ -13,7 +13,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from cpt_bringup.core.msgtypes import get_message_class
+from cpt_bag.msgtypes import get_message_class
 from cpt_ros.node import run_node
 
 

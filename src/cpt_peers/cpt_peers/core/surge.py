@@ -70,7 +70,7 @@ class DeclareRule:
     by a tuning run; ``scenarios/paper.yaml`` says which). The rule replaces ``declare.method``,
     ``declare.eps_t`` and ``declare.n_dec`` when the scenario's strategy is the peer, unless the
     scenario file or ``--set`` gives any ``declare.*`` key: then ``declare.*`` is used as given
-    (``cpt_bringup.core.scenario.resolve_declare``).
+    (``cpt_mission.scenario.resolve_declare``).
 
     Attributes
     ----------

@@ -2,7 +2,7 @@
 
 Defaults are the paper's values where Li et al. (Sec. IV) fix them, the plume model's reference
 values (Farrell et al. 2002 as pompy implements it) where the paper cites it, and documented
-choices otherwise (they match ``cpt_bringup/scenarios/paper.yaml``). Frames: ``map`` ENU
+choices otherwise (they match ``cpt_mission/scenarios/paper.yaml``). Frames: ``map`` ENU
 (REP-103), x east, y north, yaw in rad CCW from +x; SI units throughout.
 
 Bounds and units are field metadata (:func:`cpt_ros.fields.spec`), checked in ``__post_init__``;

@@ -1,6 +1,6 @@
 """The world side of a control tick, once: sense -> score -> camera -> (the stack decides) -> advance -> obstacles.
 
-Both the in-process runner (``cpt_bringup.core.mission``) and ``cpt_sim_node`` drive a mission with
+Both the in-process runner (``cpt_mission.mission``) and ``cpt_sim_node`` drive a mission with
 this class, so the simulator's half of a tick — the readings and their stamp, the sonar at the true
 pose, the paper's scoring, the Source-Verification camera trigger, the move and the obstacle
 correction, and the mission JSON (with its LCDP count rule) — exists once. The runner feeds it

@@ -1,1 +1,0 @@
-"""ROS-free algorithms of cpt_bringup (numpy only; never imports rclpy)."""

@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>cpt_mission</name>
+  <version>0.1.0</version>
+  <description>One mission of cpt: the scenario schema and scenario files, the layer registry and strategies, the params builders, the in-process mission runner.</description>
+  <maintainer email="cpt-dev@example.org">cpt developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>cpt_ros</exec_depend>
+  <exec_depend>cpt_sim</exec_depend>
+  <exec_depend>cpt_behaviors</exec_depend>
+  <exec_depend>cpt_declare</exec_depend>
+  <exec_depend>cpt_peers</exec_depend>
+  <exec_depend>cpt_vision</exec_depend>
+  <test_depend>python3-numpy</test_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
