@@ -7,19 +7,8 @@ import pytest
 
 from cpt_vision import testing
 
-
-@pytest.fixture(scope="session")
-def frame_with_source():
-    frame = testing.frame_with_source()
-    assert frame.source_mask.any(), "the fixture must show the source"
-    return frame
-
-
-@pytest.fixture(scope="session")
-def frame_empty():
-    frame = testing.frame_empty()
-    assert not frame.source_mask.any(), "the empty seabed must not show the source"
-    return frame
+frame_with_source = pytest.fixture(scope="session")(testing.frame_with_source)
+frame_empty = pytest.fixture(scope="session")(testing.frame_empty)
 
 
 @pytest.fixture

@@ -36,4 +36,6 @@ def frame_plume_only():
 
 
 def frame_empty():
-    return render(CAM, POSE, None, None, 8.3e8, np.random.default_rng(3), turbidity=0.2)
+    out = render(CAM, POSE, None, None, 8.3e8, np.random.default_rng(3), turbidity=0.2)
+    assert not out.source_mask.any(), "the empty seabed must not show the source"
+    return out
