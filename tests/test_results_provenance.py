@@ -18,10 +18,11 @@ from pathlib import Path
 import pytest
 
 from cpt_experiments import results as R
+from cpt_experiments import sections as S
 from cpt_mission.scenario import get, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = R.load_results(ROOT / "results")
+RESULTS = S.load_results(ROOT / "results")
 
 
 def _git(*args: str) -> str:

@@ -10,12 +10,13 @@ import pytest
 from cpt_bringup.cli.main import main as cpt_main
 from cpt_bringup.cli.results import CPT
 from cpt_experiments import results as R
+from cpt_experiments import sections as S
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 #: the pages `cpt results` rewrites (the README first, then each docs/*.md with a marked section)
-MANUAL = {p: p.read_text() for p in R.manual_pages(ROOT / "README.md")}
-RESULTS = R.load_results(ROOT / "results")
+MANUAL = {p: p.read_text() for p in S.manual_pages(ROOT / "README.md")}
+RESULTS = S.load_results(ROOT / "results")
 
 
 def _section(name: str) -> str:
@@ -29,12 +30,12 @@ def _section(name: str) -> str:
 def test_every_results_section_of_the_manual_is_rendered_from_results_files():
     sections = []
     for path, text in MANUAL.items():
-        rendered = R.render(text, RESULTS)
+        rendered = S.render(text, RESULTS)
         assert not rendered.missing, f"no results/ files for {path.name} sections {rendered.missing}: run cpt results"
         assert rendered.text == text, f"{path.name} and results/ disagree: run `cpt results --render` (or `make results`)"
         sections += rendered.sections
-    assert sorted(sections) == sorted(R.SECTIONS), "a results section is missing from the manual, or is on two pages"
-    assert {"table1", "refined", "robustness"} <= set(R.render(README, RESULTS).sections), "the headlines are the README's"
+    assert sorted(sections) == sorted(S.SECTIONS), "a results section is missing from the manual, or is on two pages"
+    assert {"table1", "refined", "robustness"} <= set(S.render(README, RESULTS).sections), "the headlines are the README's"
 
 
 def test_each_results_file_says_what_produced_it_and_comes_from_its_batch():
@@ -70,7 +71,7 @@ def test_a_changed_result_changes_the_readme():
     changed = copy.deepcopy(RESULTS)
     changed["table1_siz_t"]["summary"]["success"] -= 1
     changed["obstacles"]["summary"]["collisions"] += 3
-    text = R.render(README, changed).text
+    text = S.render(README, changed).text
     for name in ("table1", "obstacles"):
         old = README.split(f"<!-- results: {name} -->")[1]
         new = text.split(f"<!-- results: {name} -->")[1]

@@ -48,6 +48,7 @@ def _readme(path: str) -> tuple[Path, str]:
 
 def run(args) -> int:
     from cpt_experiments import results as R
+    from cpt_experiments import sections as S
 
     if args.list:
         for b in R.BATCHES:
@@ -73,9 +74,9 @@ def run(args) -> int:
             path = R.run_batch(b, results_dir, CPT, allow_dirty=args.allow_dirty)
             done_min += b.minutes
             print(f"cpt results: wrote {path}", file=sys.stderr, flush=True)
-    results = R.load_results(results_dir)
-    pages = [(readme_path, readme)] + [(p, p.read_text()) for p in R.manual_pages(readme_path)[1:]]  # README first
-    rendered = [(p, old, R.render(old, results)) for p, old in pages]
+    results = S.load_results(results_dir)
+    pages = [(readme_path, readme)] + [(p, p.read_text()) for p in S.manual_pages(readme_path)[1:]]  # README first
+    rendered = [(p, old, S.render(old, results)) for p, old in pages]
     sections = [s for *_, r in rendered for s in r.sections]
     missing = [s for *_, r in rendered for s in r.missing]
     stale = [(p, old, r) for p, old, r in rendered if r.text != old]
@@ -97,7 +98,7 @@ def run(args) -> int:
 
 
 def _changed(old: str, new: str) -> list[str]:
-    from cpt_experiments.results import MARK
+    from cpt_experiments.sections import MARK
 
     a = {m.group("name"): m.group(0) for m in MARK.finditer(old)}
     b = {m.group("name"): m.group(0) for m in MARK.finditer(new)}
