@@ -2,7 +2,7 @@
 
 import pytest
 
-from cpt_bringup.bench import montecarlo as bm
+from cpt_experiments.bench import montecarlo as bm
 
 
 def test_the_registry_has_the_montecarlo_keys():

@@ -10,7 +10,7 @@ import yaml
 
 from cpt_bringup.cli import benchmark as bm_cli
 from cpt_bringup.cli.main import main as cpt_main
-from cpt_experiments import sweep
+from cpt_experiments import plan as sp
 from cpt_mission import params as P
 from cpt_mission.mission import Mission
 from cpt_mission.scenario import load_scenario, load_scenario_text
@@ -37,8 +37,8 @@ def _front_ends(sets: list[str], tmp_path) -> dict[str, tuple]:
     _, cells = bm_cli._cells(["paper"], [x for x in sets if not x.startswith("strategy=")], [strategy])
     out["benchmark"] = _rule(cells[0][2]["declare"])
     base = [x for x in sets if not x.startswith("declare.")]
-    axes = [sweep.Axis(x.split("=")[0], (yaml.safe_load(x.split("=")[1]),)) for x in sets if x.startswith("declare.")]
-    out["sweep"] = _rule(sweep.build_cells("paper", base, axes)[0].scenario["declare"])
+    axes = [sp.Axis(x.split("=")[0], (yaml.safe_load(x.split("=")[1]),)) for x in sets if x.startswith("declare.")]
+    out["sweep"] = _rule(sp.build_cells("paper", base, axes)[0].scenario["declare"])
     mc = tmp_path / "mc"
     assert cpt_main(["montecarlo", "--runs", "1", "--workers", "1", "--executor", "pool", "--seed", "3",
                      "--out", str(mc), *[a for x in sets for a in ("--set", x)]]) == 0
@@ -83,11 +83,11 @@ def test_each_surge_peer_has_its_rule_in_paper_yaml():
 
 
 def test_a_grid_over_strategies_gives_each_cell_its_strategys_rule():
-    cells = sweep.build_cells("paper", RULE, [sweep.Axis("strategy", ("paper", "surge_cast"))])
+    cells = sp.build_cells("paper", RULE, [sp.Axis("strategy", ("paper", "surge_cast"))])
     assert [_rule(c.scenario["declare"]) for c in cells] == [_rule(PAPER_DECLARE), ("refined", 9.0, 4)]
     # a grid over the peer's rule itself
-    cells = sweep.build_cells("paper", ["strategy=surge_cast"],
-                              [sweep.Axis("behaviors.surge_cast.declare", ({"eps_t": 8}, {"method": "refined"}))])
+    cells = sp.build_cells("paper", ["strategy=surge_cast"],
+                              [sp.Axis("behaviors.surge_cast.declare", ({"eps_t": 8}, {"method": "refined"}))])
     own = load_scenario("paper")["behaviors"]["surge_cast"]["declare"]  # a mapping sets its keys in the block
     assert [_rule(c.scenario["declare"]) for c in cells] == [(own["method"], 8.0, own["n_dec"]),
                                                              ("refined", own["eps_t"], own["n_dec"])]

@@ -8,6 +8,8 @@ import json
 import pytest
 
 from cpt_bringup.cli.main import main as cpt_main
+from cpt_experiments import dask_run as sd
+from cpt_experiments import plan as sp
 from cpt_experiments import sweep as sw
 from cpt_mission.errors import CptError
 from cpt_mission.mission import run_mission
@@ -15,12 +17,12 @@ from cpt_mission.scenario import load_scenario
 
 
 def test_grid_range_includes_the_stop_and_keeps_decimal_steps_exact():
-    assert sw.parse_grid("declare.eps_t=2:10:1").values == tuple(range(2, 11))
-    assert sw.parse_grid("plume.sigma=0.1:0.3:0.1").values == (0.1, 0.2, 0.3)
-    assert sw.parse_grid("declare.n_dec=3,4,6,8").values == (3, 4, 6, 8)
-    assert sw.parse_grid("flow.meander=large, none").values == ("large", "none")
-    assert sw.parse_grid("source=[[20, 0], [30, 5]]").values == ([20, 0], [30, 5])
-    assert sw.parse_grid(" declare.eps_t = 4 ").key == "declare.eps_t"
+    assert sp.parse_grid("declare.eps_t=2:10:1").values == tuple(range(2, 11))
+    assert sp.parse_grid("plume.sigma=0.1:0.3:0.1").values == (0.1, 0.2, 0.3)
+    assert sp.parse_grid("declare.n_dec=3,4,6,8").values == (3, 4, 6, 8)
+    assert sp.parse_grid("flow.meander=large, none").values == ("large", "none")
+    assert sp.parse_grid("source=[[20, 0], [30, 5]]").values == ([20, 0], [30, 5])
+    assert sp.parse_grid(" declare.eps_t = 4 ").key == "declare.eps_t"
 
 
 @pytest.mark.parametrize("spec, fragment", [
@@ -37,13 +39,13 @@ def test_grid_range_includes_the_stop_and_keeps_decimal_steps_exact():
 ])
 def test_bad_grid_spec_is_one_line(spec, fragment):
     with pytest.raises(CptError, match=fragment) as e:
-        sw.parse_grid(spec)
+        sp.parse_grid(spec)
     assert "\n" not in str(e.value)
 
 
 def test_cells_are_the_product_in_order_and_equal_the_loaders_scenario():
-    axes = [sw.parse_grid("declare.eps_t=4,6"), sw.parse_grid("declare.n_dec=3,6,8")]
-    cells = sw.build_cells("paper", ["sensors.fluorometer.rate=10"], axes)
+    axes = [sp.parse_grid("declare.eps_t=4,6"), sp.parse_grid("declare.n_dec=3,6,8")]
+    cells = sp.build_cells("paper", ["sensors.fluorometer.rate=10"], axes)
     assert [c.params for c in cells[:4]] == [{"declare.eps_t": 4, "declare.n_dec": 3},
                                              {"declare.eps_t": 4, "declare.n_dec": 6},
                                              {"declare.eps_t": 4, "declare.n_dec": 8},
@@ -65,12 +67,12 @@ def test_cells_are_the_product_in_order_and_equal_the_loaders_scenario():
 ])
 def test_bad_grid_key_or_value_is_the_scenarios_one_line_error(grid, sets, fragment):
     with pytest.raises(CptError, match=fragment) as e:
-        sw.make_plan("sweep", "paper", sets, grid, 2, 0)
+        sp.make_plan("sweep", "paper", sets, grid, 2, 0)
     assert "\n" not in str(e.value)
 
 
 def test_cells_share_the_mission_seeds_of_montecarlo():
-    plan = sw.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 7)
+    plan = sp.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 7)
     from cpt_experiments.montecarlo import mission_seeds
 
     assert plan.seeds == mission_seeds(7, 3)
@@ -89,24 +91,24 @@ def _fake(cell, index, outcome="success", declared=(21.5, 0.25), verified=None):
 
 
 def test_store_round_trips_rows_and_cuts_a_partial_last_line(tmp_path):
-    plan = sw.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 0)
-    st = sw.Store.create(tmp_path / "run", plan)
+    plan = sp.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 0)
+    st = sp.Store.create(tmp_path / "run", plan)
     a = [_fake(0, 0), _fake(0, 1, "over_time", None, None), _fake(1, 2, verified=True)]
     st.append(a)
     with open(st.table, "a") as f:
         f.write("1,0,123,succ")  # a kill in the middle of a write
     rows = st.read()
-    assert [sw.from_row(r) for r in rows] == a
+    assert [sp.from_row(r) for r in rows] == a
     st.append([_fake(1, 0, verified=False)])  # appends start on a fresh line again
     rows = st.read()
-    assert len(rows) == 4 and sw.from_row(rows[3])["verified"] is False
+    assert len(rows) == 4 and sp.from_row(rows[3])["verified"] is False
 
 
 def test_new_run_refuses_a_folder_that_holds_a_run(tmp_path):
-    plan = sw.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 2, 0)
-    sw.Store.create(tmp_path / "run", plan)
+    plan = sp.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 2, 0)
+    sp.Store.create(tmp_path / "run", plan)
     with pytest.raises(CptError, match="--resume"):
-        sw.Store.create(tmp_path / "run", plan)
+        sp.Store.create(tmp_path / "run", plan)
 
 
 @pytest.mark.parametrize("change, fragment", [
@@ -135,7 +137,7 @@ def test_resume_without_arguments_takes_the_stored_plan_and_skips_stored_mission
 
 def test_a_row_from_another_run_is_refused(tmp_path):
     sw.open_run("sweep", tmp_path / "run", False, "paper", [], ["declare.n_dec=4,6"], 2, 0)
-    sw.Store(tmp_path / "run").append([_fake(0, 0)])  # seed 100 is not mission 0's seed
+    sp.Store(tmp_path / "run").append([_fake(0, 0)])  # seed 100 is not mission 0's seed
     with pytest.raises(CptError, match="not part of this run"):
         sw.open_run("sweep", tmp_path / "run", True, None, None, None, None, None)
 
@@ -153,15 +155,15 @@ def test_objective_ranks_by_terms_in_order_and_none_last():
 
 
 def test_guided_batches_are_at_most_50_and_shrink_at_the_end():
-    assert sw.guided_batch(1000, 2) == 50
-    assert sw.guided_batch(80, 2) == 10
-    assert sw.guided_batch(3, 2) == 1
+    assert sd.guided_batch(1000, 2) == 50
+    assert sd.guided_batch(80, 2) == 10
+    assert sd.guided_batch(3, 2) == 1
 
 
 def test_json_progress_lines_carry_each_cells_completion():
-    plan = sw.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 0)
+    plan = sp.make_plan("sweep", "paper", [], ["declare.n_dec=4,6"], 3, 0)
     buf = io.StringIO()
-    p = sw.TaskProgress(plan, {(1, 0)}, json_lines=True, stream=buf)
+    p = sd.TaskProgress(plan, {(1, 0)}, json_lines=True, stream=buf)
     p.update([_fake(0, 0), _fake(0, 1), _fake(1, 1)], "tcp://127.0.0.1:1")
     line = json.loads(buf.getvalue())
     assert (line["done"], line["total"]) == (4, 6) and line["eta_s"] is not None
@@ -171,15 +173,15 @@ def test_json_progress_lines_carry_each_cells_completion():
 
 def test_a_task_runs_the_same_mission_as_cpt_mission_and_checks_the_version():
     fast = ["sensors.fluorometer.rate=10", "home=[35,-5]"]  # a short mission
-    plan = sw.make_plan("sweep", "paper", fast, ["declare.n_dec=4,6"], 1, 0)
+    plan = sp.make_plan("sweep", "paper", fast, ["declare.n_dec=4,6"], 1, 0)
     seed = plan.seeds[0]
-    out = sw.run_task([(1, 0, seed)], {1: plan.cells[1].scenario}, sw.worker_cpt_version())
+    out = sd.run_task([(1, 0, seed)], {1: plan.cells[1].scenario}, sd.worker_cpt_version())
     (r,) = out["missions"]
     assert (r["cell"], r["index"]) == (1, 0) and r["wall_s"] > 0
     del r["cell"], r["index"], r["wall_s"]
     assert r == run_mission(load_scenario("paper", [*fast, "declare.n_dec=6"]), seed)
-    with pytest.raises(sw.VersionMismatch, match="runs cpt .*, this client cpt 0.0.0-other"):
-        sw.run_task([(1, 0, seed)], {1: plan.cells[1].scenario}, "0.0.0-other")
+    with pytest.raises(sd.VersionMismatch, match="runs cpt .*, this client cpt 0.0.0-other"):
+        sd.run_task([(1, 0, seed)], {1: plan.cells[1].scenario}, "0.0.0-other")
 
 
 @pytest.fixture
@@ -250,7 +252,7 @@ def test_outputs_of_a_sweep_from_stored_rows(tmp_path):
             r["seed"], r["error_m"] = seeds[i], c.index + 0.5
             results.append(r)
     run.store.append(results)
-    doc = sw.write_sweep_outputs(run.store.out, run.plan, run.store.read(), sw.parse_objective(sw.DEFAULT_OBJECTIVE))
+    doc = sw.write_sweep_outputs(run.store.out, run.plan, run.store.read(), sw.parse_objective(sp.DEFAULT_OBJECTIVE))
     assert doc["best"]["params"] == {"declare.eps_t": 4, "declare.n_dec": 4}  # lowest error, all succeed
     header = (tmp_path / "run" / "sweep.csv").read_text().splitlines()[0].split(",")
     assert header[:2] == ["declare.eps_t", "declare.n_dec"]

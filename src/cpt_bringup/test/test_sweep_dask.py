@@ -220,7 +220,7 @@ def test_sweep_survives_a_sigkilled_worker_and_equals_the_local_run(reference, c
 @pytest.mark.slow
 def test_a_worker_with_another_cpt_version_is_refused_with_one_line(cluster, tmp_path):
     pre = tmp_path / "other_cpt.py"
-    pre.write_text("import cpt_bringup\ncpt_bringup.__version__ = '0.0.0-other'\n")
+    pre.write_text("import cpt_experiments\ncpt_experiments.__version__ = '0.0.0-other'\n")
     bad = cluster["worker"]("bad", "--preload", str(pre))
     from distributed import Client
 

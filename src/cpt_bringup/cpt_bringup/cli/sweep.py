@@ -124,11 +124,12 @@ def cell_line(label: str, s: dict) -> str:
 
 
 def run(args) -> int:
+    from cpt_experiments import plan as sp
     from cpt_experiments import sweep as sw
 
     out, resume = out_dir(args, COMMAND)
     scheduler, workers = check_dask_arguments(args)
-    objective = sw.parse_objective(args.objective or sw.DEFAULT_OBJECTIVE)
+    objective = sw.parse_objective(args.objective or sp.DEFAULT_OBJECTIVE)
     heatmap, at = _parse_heatmap(args.heatmap), _parse_at(args.at)
 
     def validate(plan) -> None:
