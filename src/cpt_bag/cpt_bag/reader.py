@@ -16,6 +16,9 @@ decoded before the topic filter. A topic recorded with the installed definition 
 installed rclpy class (C speed, messages equal to the recorded ones); one recorded with another
 definition (an older cpt_interfaces) with ``mcap_ros2``'s ``DecoderFactory`` from the bag's own
 ``ros2msg`` schema, cached per schema, so old recordings still decode.
+
+Long (~950 lines) on purpose: it is one class whose summary path, recovery walk and message readers
+share the rebuilt index and one decompression budget; split, each part would reach into the others'.
 """
 
 from __future__ import annotations

@@ -14,6 +14,9 @@ simulator, so no first message is lost. Stop: one process at a time, consumers b
 (``Graph.stop_order``), each SIGINT -> SIGTERM -> stack dump + SIGKILL within its deadlines. Each
 node's log stays in the run folder. Topic names are relative: with ``namespace`` every node (and the
 launcher's own) runs in it, so two graphs can share one ROS domain.
+
+Long (~850 lines) on purpose: one launch sequence (params files, start, discovery, matching, the
+observed run, the stop order) whose steps share the Graph's processes and the Observer's state.
 """
 
 from __future__ import annotations
