@@ -278,3 +278,14 @@ def test_colcon_builds_the_whole_tree(tmp_path, ros_domain):
         changed = sorted(k for k in b.keys() | a.keys() if b.get(k) != a.get(k))
         assert not changed, f"make colcon changed {path}: {changed[:10]}"
     print(f"colcon build + install check: {wall:.1f} s")
+
+
+def test_no_package_holds_most_of_the_code():
+    """One job per package (issue 29): a package holding more than 30 % of the code (non-test .py
+    lines under src/<pkg>/<pkg>/) is doing several jobs; split it by job as cpt_bringup was."""
+    lines = {name: sum(len(p.read_text().splitlines()) for p in (pkg.path / name).rglob("*.py")
+                       if "__pycache__" not in p.parts)
+             for name, pkg in PACKAGES.items() if (pkg.path / name).is_dir()}
+    total = sum(lines.values())
+    big = {n: f"{100 * v / total:.0f} %" for n, v in lines.items() if v > 0.30 * total}
+    assert total > 0 and not big, f"packages over 30 % of {total} lines: {big}"
