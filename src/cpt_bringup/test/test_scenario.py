@@ -98,10 +98,10 @@ def test_optional_numbers_accept_null_or_number():
 
 def test_declare_methods_come_from_the_registry(monkeypatch):
     """declare.method admits exactly the registry's names: a new declarator needs no scenario edit."""
-    from cpt_declare.core import methods
+    from cpt_declare.core import types
 
-    registry = dict(methods.METHODS)
-    monkeypatch.setattr(methods, "METHODS", registry)  # a copy: the real registry keeps its order
+    registry = dict(types.METHODS)  # the registry lives in types.py (DeclareParams reads it), methods.py fills it
+    monkeypatch.setattr(types, "METHODS", registry)  # a copy: the real registry keeps its order
     registry["mine"] = registry["siz_t"]
     assert load_scenario("paper", ["declare.method=mine"])["declare"]["method"] == "mine"
     del registry["joe2005"]

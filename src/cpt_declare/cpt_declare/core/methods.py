@@ -7,13 +7,12 @@ from dataclasses import replace
 from .joe2005 import Joe2005
 from .refined import Refined
 from .siz_t import SizT
-from .types import METHOD_NAMES, Declarator, DeclareParams
+from .types import METHODS, Declarator, DeclareParams
 
 __all__ = ["METHODS", "make_declarator"]
 
-METHODS: dict[str, type[Declarator]] = {cls.method: cls for cls in (SizT, Joe2005, Refined)}
-if tuple(METHODS) != METHOD_NAMES:  # the names DeclareParams accepts are the classes registered here
-    raise ImportError(f"declarators {tuple(METHODS)} differ from types.METHOD_NAMES {METHOD_NAMES}")
+# every declarator, in the paper's order (the order of the error message listing them)
+METHODS.update((cls.method, cls) for cls in (SizT, Joe2005, Refined))
 
 
 def make_declarator(method: str | None = None, params: DeclareParams | None = None) -> Declarator:

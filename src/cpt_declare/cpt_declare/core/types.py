@@ -15,11 +15,12 @@ from typing import Any
 
 from cpt_ros.fields import FieldError, check, spec
 
-__all__ = ["METHOD_NAMES", "Declaration", "DeclareParams", "Declarator", "LcdpRecord", "Zone", "as_record"]
+__all__ = ["METHODS", "Declaration", "DeclareParams", "Declarator", "LcdpRecord", "Zone", "as_record"]
 
-#: the declarators' names (``declare.method``), in registry order: here, below the declarators, so
-#: DeclareParams checks a name without importing them; ``methods.METHODS`` is built to match it.
-METHOD_NAMES: tuple[str, ...] = ("siz_t", "joe2005", "refined")
+#: the declarator registry, name (``declare.method``) -> class, in the paper's order. It lives here,
+#: below the declarators, so DeclareParams checks a name against it without importing them;
+#: ``methods.py`` fills it with every declarator (the only list of them).
+METHODS: dict[str, type[Declarator]] = {}
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,7 @@ class DeclareParams:
     Attributes
     ----------
     method : "siz_t" (paper, Eqs. 1–3) | "joe2005" (Farrell, Pang & Li 2005) | "refined" (cpt): a
-        name in ``METHOD_NAMES`` (the registry ``cpt_declare.core.methods.METHODS`` holds their classes).
+        key of the declarator registry ``METHODS`` (filled by ``cpt_declare.core.methods``).
     eps_t : ε_T, m, the SIZ_T diameter threshold (Eq. 3). Paper: 6.0.
     n_dec : N_dec, the number of most recent LCDPs in SIZ_T (Eqs. 1–2). Paper: 6.
     flow_heading : rad, ENU direction the mean flow goes to, used only when no LCDP carries a flow
@@ -39,7 +40,7 @@ class DeclareParams:
     refined_* : see ``refined.py`` for what each does and why its default.
     """
 
-    method: str = spec("siz_t", choices=METHOD_NAMES)
+    method: str = spec("siz_t", choices=lambda: tuple(METHODS))
     eps_t: float = spec(6.0, lo=0.01, hi=1000.0, unit="m")
     n_dec: int = spec(6, lo=1, hi=1000)
     flow_heading: float | None = spec(None, lo=-2.0 * math.pi, hi=2.0 * math.pi, unit="rad")
