@@ -32,8 +32,12 @@ DEP_KINDS = ("buildtool_depends", "build_depends", "build_export_depends", "buil
 ENTRY_POINT = re.compile(r"^\s*[\w.-]+\s*=\s*([\w.]+)\s*:")
 SKIP_DIRS = {"build", "install", "log", "__pycache__", ".pytest_cache"}
 # (package, cpt dependency) pairs that are needed without a Python import (e.g. executables or
-# share/ files of the dependency used at run time). Empty today; add a pair with a comment why.
-USED_WITHOUT_IMPORT: set[tuple[str, str]] = set()
+# share/ files of the dependency used at run time); add a pair with a comment why.
+USED_WITHOUT_IMPORT: set[tuple[str, str]] = {
+    # the launcher starts these packages' nodes (executables from the layer registry, cpt_viz_node)
+    ("cpt_bringup", "cpt_behaviors"), ("cpt_bringup", "cpt_declare"), ("cpt_bringup", "cpt_peers"),
+    ("cpt_bringup", "cpt_viz"),
+}
 
 
 @dataclass
@@ -274,3 +278,14 @@ def test_colcon_builds_the_whole_tree(tmp_path, ros_domain):
         changed = sorted(k for k in b.keys() | a.keys() if b.get(k) != a.get(k))
         assert not changed, f"make colcon changed {path}: {changed[:10]}"
     print(f"colcon build + install check: {wall:.1f} s")
+
+
+def test_no_package_holds_most_of_the_code():
+    """One job per package (issue 29): a package holding more than 30 % of the code (non-test .py
+    lines under src/<pkg>/<pkg>/) is doing several jobs; split it by job as cpt_bringup was."""
+    lines = {name: sum(len(p.read_text().splitlines()) for p in (pkg.path / name).rglob("*.py")
+                       if "__pycache__" not in p.parts)
+             for name, pkg in PACKAGES.items() if (pkg.path / name).is_dir()}
+    total = sum(lines.values())
+    big = {n: f"{100 * v / total:.0f} %" for n, v in lines.items() if v > 0.30 * total}
+    assert total > 0 and not big, f"packages over 30 % of {total} lines: {big}"

@@ -14,6 +14,9 @@ simulator, so no first message is lost. Stop: one process at a time, consumers b
 (``Graph.stop_order``), each SIGINT -> SIGTERM -> stack dump + SIGKILL within its deadlines. Each
 node's log stays in the run folder. Topic names are relative: with ``namespace`` every node (and the
 launcher's own) runs in it, so two graphs can share one ROS domain.
+
+Long (~850 lines) on purpose: one launch sequence (params files, start, discovery, matching, the
+observed run, the stop order) whose steps share the Graph's processes and the Observer's state.
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ from typing import IO
 import yaml
 
 from cpt_bringup import procs
-from cpt_bringup.core import layers as L
-from cpt_bringup.core import params as P
-from cpt_bringup.errors import CptError
+from cpt_mission import layers as L
+from cpt_mission import params as P
+from cpt_mission.errors import CptError
 from cpt_ros import topics as T
 from cpt_ros.matched import EXPECT_PARAMETER, READY_TOPIC, ReadyLog, format_table
 from cpt_ros.node_options import EXECUTOR_ENV, TEARDOWN_LIMIT_S, TEARDOWN_SIGNAL

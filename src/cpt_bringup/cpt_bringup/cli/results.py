@@ -5,7 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cpt_bringup.errors import CptError
+from cpt_mission.errors import CptError
+
+#: how `cpt results` runs each batch's command: this interpreter, this command line
+CPT = (sys.executable, "-m", "cpt_bringup.cli.main")
 
 COMMAND = "results"
 HELP = "regenerate every figure the README and the manual quote (results/*.json, figures, their marked sections)"
@@ -44,7 +47,8 @@ def _readme(path: str) -> tuple[Path, str]:
 
 
 def run(args) -> int:
-    from cpt_bringup.core import results as R
+    from cpt_experiments import results as R
+    from cpt_experiments import sections as S
 
     if args.list:
         for b in R.BATCHES:
@@ -67,12 +71,12 @@ def run(args) -> int:
         for i, b in enumerate(batches, 1):
             print(f"cpt results: [{i}/{len(batches)}] {b.name}: {b.command}  (~{b.minutes:.0f} min; "
                   f"{total - done_min:.0f} min left)", file=sys.stderr, flush=True)
-            path = R.run_batch(b, results_dir, allow_dirty=args.allow_dirty)
+            path = R.run_batch(b, results_dir, CPT, allow_dirty=args.allow_dirty)
             done_min += b.minutes
             print(f"cpt results: wrote {path}", file=sys.stderr, flush=True)
-    results = R.load_results(results_dir)
-    pages = [(readme_path, readme)] + [(p, p.read_text()) for p in R.manual_pages(readme_path)[1:]]  # README first
-    rendered = [(p, old, R.render(old, results)) for p, old in pages]
+    results = S.load_results(results_dir)
+    pages = [(readme_path, readme)] + [(p, p.read_text()) for p in S.manual_pages(readme_path)[1:]]  # README first
+    rendered = [(p, old, S.render(old, results)) for p, old in pages]
     sections = [s for *_, r in rendered for s in r.sections]
     missing = [s for *_, r in rendered for s in r.missing]
     stale = [(p, old, r) for p, old, r in rendered if r.text != old]
@@ -94,7 +98,7 @@ def run(args) -> int:
 
 
 def _changed(old: str, new: str) -> list[str]:
-    from cpt_bringup.core.results import MARK
+    from cpt_experiments.sections import MARK
 
     a = {m.group("name"): m.group(0) for m in MARK.finditer(old)}
     b = {m.group("name"): m.group(0) for m in MARK.finditer(new)}

@@ -7,11 +7,12 @@ from dataclasses import replace
 from .joe2005 import Joe2005
 from .refined import Refined
 from .siz_t import SizT
-from .types import Declarator, DeclareParams
+from .types import METHODS, Declarator, DeclareParams
 
 __all__ = ["METHODS", "make_declarator"]
 
-METHODS: dict[str, type[Declarator]] = {"siz_t": SizT, "joe2005": Joe2005, "refined": Refined}
+# every declarator, in the paper's order (the order of the error message listing them)
+METHODS.update((cls.method, cls) for cls in (SizT, Joe2005, Refined))
 
 
 def make_declarator(method: str | None = None, params: DeclareParams | None = None) -> Declarator:
