@@ -24,4 +24,6 @@ def peak_memory():
         finally:
             tracemalloc.stop()
 
+    _, peak = measure(bytearray, 1 << 20)
+    assert peak >= 1 << 20, "tracemalloc must see a 1 MiB allocation, or every bound below means nothing"
     return measure

@@ -9,4 +9,6 @@ from cpt_behaviors import testing
 
 @pytest.fixture
 def vehicle_cls():
-    return functools.partial(testing.PointVehicle, max_turn_rate=1.0)
+    cls = functools.partial(testing.PointVehicle, max_turn_rate=1.0)
+    assert cls(0.0, 0.0).max_turn_rate == 1.0 and cls(0.0, 0.0, max_turn_rate=2.0).max_turn_rate == 2.0
+    return cls
