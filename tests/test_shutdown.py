@@ -188,3 +188,66 @@ def test_a_stopped_launcher_leaves_no_node_behind(sig, ros_domain, tmp_path):
         assert p.returncode == 130, p.stderr.read()
         codes = json.loads((run / "exit_codes.json").read_text())
         assert set(codes.values()) == {0}, codes
+
+
+def test_ctrl_c_during_the_launchers_spin_is_a_keyboard_interrupt_never_a_conversion_error(ros_domain, ros_context):
+    """The CI failure of stop 32: a Ctrl-C raised from the signal handler while rclpy built a received
+    message in Python (``take_message``) came out as pybind11's ``RuntimeError: Unable to convert call
+    argument '0'`` and ``cpt launch`` ended in a traceback. The launcher's spin only notes the signal and
+    raises it once out of rclpy (``cpt_ros.node.stop_signals_noted``). Here diagnostics (2000 key-values
+    each: much Python per conversion) flood the observer while SIGINT arrives every 0.2 ms; 500
+    interrupts must all come out as KeyboardInterrupt. With a raising handler inside the spin this
+    failed in 4 runs of 4, each with that RuntimeError."""
+    import threading
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy import create_node
+
+    from cpt_ros import topics as T
+    from cpt_ros.qos import RELIABLE
+
+    assert threading.current_thread() is threading.main_thread()
+    obs = G.Observer(ros_domain, watch_mission=True)
+    node = create_node("diagnostics_flood", context=ros_context)
+    pub = node.create_publisher(DiagnosticArray, T.DIAGNOSTICS, RELIABLE)
+    filler = [DiagnosticStatus(name="filler", values=[KeyValue(key="k", value="v")] * 20)] * 99
+    done, go = threading.Event(), threading.Event()
+    surfaced = []
+    noted = []
+
+    def flood():
+        go.wait()
+        k = 0
+        while not done.is_set():  # each with a new "... rate" note, so the observer's notes count them
+            k += 1
+            rate = DiagnosticStatus(name="flood", values=[KeyValue(key="fluorometer rate", value=f"slow {k}")] * 10)
+            pub.publish(DiagnosticArray(status=[rate, *filler]))
+            time.sleep(0.0005)
+
+    def interrupt():
+        go.wait()
+        while not done.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.0002)
+
+    # outside the observer's spin a SIGINT is only counted: a KeyboardInterrupt there would stop pytest
+    old = signal.signal(signal.SIGINT, lambda *_: noted.append(1))
+    threads = [threading.Thread(target=f, daemon=True) for f in (flood, interrupt)]
+    try:
+        for t in threads:
+            t.start()
+        wait_until(lambda: pub.get_subscription_count() >= 1, "the observer's diagnostics reader", lambda: obs.spin(0.05))
+        go.set()
+        deadline = time.monotonic() + 10 * DEADLINE_S
+        while (len(surfaced) < 500 or len(obs.notes) < 200) and time.monotonic() < deadline:
+            try:
+                obs.spin(0.05)
+            except KeyboardInterrupt:
+                surfaced.append(1)
+    finally:
+        done.set()
+        for t in threads:
+            t.join()
+        signal.signal(signal.SIGINT, old)
+        node.destroy_node()
+    assert len(surfaced) >= 500 and len(obs.notes) >= 200, (len(surfaced), len(obs.notes))

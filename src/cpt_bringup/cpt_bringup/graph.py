@@ -593,9 +593,14 @@ class Observer:
             self.result = {"error": f"unreadable mission result: {msg.data[:200]!r}"}
 
     def spin(self, seconds: float) -> None:
+        """Spin for ``seconds``; a Ctrl-C meanwhile is raised as KeyboardInterrupt once the spin is out of
+        rclpy (``stop_signals_noted``), never inside a message's conversion."""
+        from cpt_ros.node import STOP, stop_signals_noted
+
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+        with stop_signals_noted():
+            while time.monotonic() < end and STOP.signum is None:
+                self.executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
 
     def missing(self, node_names: list[str], topics: dict[str, tuple[int, int]]) -> list[str]:
         have = {(n, ns) for n, ns in self.node.get_node_names_and_namespaces()}

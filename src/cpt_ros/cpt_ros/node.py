@@ -86,6 +86,36 @@ class _StopRequest:
 STOP = _StopRequest()
 
 
+@contextlib.contextmanager
+def stop_signals_noted(raise_after: bool = True) -> Iterator[None]:
+    """Within the block SIGINT/SIGTERM are only noted (``STOP``); the block's loop checks
+    ``STOP.signum`` and ends at its next check. On leaving, the previous handlers are back and, with
+    ``raise_after``, a noted signal is raised as KeyboardInterrupt — here, between callbacks.
+
+    Why: a handler that raises interrupts whatever Python code runs, including code C++ runs while
+    it converts a message (rclpy's ``take_message`` building the Python message): pybind11 then turns
+    the KeyboardInterrupt into ``RuntimeError: Unable to convert call argument '0' to Python object``
+    and a Ctrl-C in ``cpt launch`` ended in a traceback instead of the abort. For a CLI command that
+    spins an executor (the launcher's observer, the recorder, the replayer). Outside the main thread
+    (no handlers can be installed there) the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    outer = STOP.signum
+    STOP.signum = None
+    old = {s: signal.signal(s, STOP) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        got = STOP.signum
+        if got is None or raise_after:  # a raised signal is the exception's; a noted one stays for the caller
+            STOP.signum = outer
+    if got is not None and raise_after:
+        raise KeyboardInterrupt
+
+
 def running() -> bool:
     """The loop condition of a node process (``run_nodes``' spin, the simulator's tick loop): False
     once the context is shut down; raises KeyboardInterrupt once SIGINT/SIGTERM arrived, so the

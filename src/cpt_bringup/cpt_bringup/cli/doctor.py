@@ -79,6 +79,7 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from cpt_interfaces.msg import GuidanceCommand
+    from cpt_ros.node import stop_signals_noted
 
     node = rclpy.create_node("cpt_doctor")
     nodes.append(node)
@@ -88,12 +89,16 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
     pub = node.create_publisher(GuidanceCommand, "/cpt_doctor/out", qos)
     node.create_subscription(GuidanceCommand, "/cpt_doctor/back",
                              lambda m: (probes if m.behavior == PROBE else got).append(m), qos)
+    def _spin(node) -> None:  # a Ctrl-C is raised after the spin, never inside a message's conversion
+        with stop_signals_noted():
+            rclpy.spin_once(node, timeout_sec=0.05)
+
     t0 = time.monotonic()
     while pub.get_subscription_count() == 0 or node.count_publishers("/cpt_doctor/back") == 0:
         _check_alive(child)
         if time.monotonic() - t0 > timeout:
             raise CptError(f"cpt_relay_node not discovered within {timeout:.0f} s (DDS discovery)", 1)
-        rclpy.spin_once(node, timeout_sec=0.05)
+        _spin(node)
     t_discover = time.monotonic() - t0
     sent_probes, t_probe = 0, 0.0
     while not probes:
@@ -104,13 +109,13 @@ def _exchange(nodes: list, child, count: int, timeout: float) -> dict:
         if time.monotonic() >= t_probe:
             pub.publish(GuidanceCommand(behavior=PROBE))
             sent_probes, t_probe = sent_probes + 1, time.monotonic() + PROBE_PERIOD_S
-        rclpy.spin_once(node, timeout_sec=0.05)
+        _spin(node)
     t_matched = time.monotonic() - t0
     for i in range(count):
         pub.publish(GuidanceCommand(behavior="doctor", active=True, heading=0.1 * i, speed=1.0))
     t1 = time.monotonic()
     while len(got) < count and time.monotonic() - t1 < timeout:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        _spin(node)
     ok = [abs(g.heading - 0.1 * i) < 1e-12 for i, g in enumerate(got)]
     return {"sent": count, "received": len(got), "in_order": all(ok) and len(ok) == count,
             "discovery_s": round(t_discover, 3), "matched_s": round(t_matched, 3), "probes": sent_probes,

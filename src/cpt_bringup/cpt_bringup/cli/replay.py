@@ -57,16 +57,15 @@ def run(args) -> int:
     if args.domain is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain)
 
-    import signal
-
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    stop = []
-    old = {s: signal.signal(s, lambda *_: stop.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
-    from cpt_ros.node import ros_session
+    from cpt_ros.node import STOP, ros_session, stop_signals_noted
 
-    try:
+    def stop() -> bool:
+        return STOP.signum is not None
+
+    with stop_signals_noted(raise_after=False):
         with ros_session(signal_handler_options=SignalHandlerOptions.NO) as nodes:
             node = rclpy.create_node("cpt_replay")
             nodes.append(node)
@@ -76,17 +75,14 @@ def run(args) -> int:
                 raise CptError(str(exc)) from None
             from cpt_bringup.progress import Progress
 
-            left = replayer.wait_for_readers(args.wait_readers, args.wait_timeout, should_stop=lambda: bool(stop))
-            if left and not stop:
+            left = replayer.wait_for_readers(args.wait_readers, args.wait_timeout, should_stop=stop)
+            if left and not stop():
                 print(f"cpt replay: warning: not matched after {args.wait_timeout:g} s: {'; '.join(left)}; "
                       "replaying anyway (--wait-readers, --wait-timeout)", file=sys.stderr)
             progress = Progress(f"replaying {os.path.basename(args.bag)} at x{args.rate:g}", unit="s of log time")
-            n = replayer.run(delay=args.delay, should_stop=lambda: bool(stop), progress=progress)
+            n = replayer.run(delay=args.delay, should_stop=stop, progress=progress)
             progress.close()
-            if not stop:
+            if not stop():
                 replayer.wait_for_acks()
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-    print(f"replayed {n} messages from {args.bag} at rate {args.rate:g}" + (" (interrupted)" if stop else ""))
-    return 130 if stop else 0
+    print(f"replayed {n} messages from {args.bag} at rate {args.rate:g}" + (" (interrupted)" if stop() else ""))
+    return 130 if stop() else 0

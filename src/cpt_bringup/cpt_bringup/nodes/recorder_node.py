@@ -84,30 +84,27 @@ def spin_until_signal(node: Node, duration: float | None = None, on_spin=None) -
 
     from rclpy.executors import SingleThreadedExecutor
 
-    from cpt_ros.node import STOP, STOP_SIGNALS
+    from cpt_ros.node import STOP, STOP_SIGNALS, stop_signals_noted
 
     main = threading.current_thread() is threading.main_thread()
-    STOP.signum = None
-    old = {s: signal.signal(s, STOP) for s in STOP_SIGNALS} if main else {}
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     t0 = time.monotonic()
     t_end = None if duration is None else t0 + duration
     try:
-        # cpt launch starts its nodes with both blocked (cpt_bringup.procs.popen_node): one pending
-        # since start-up lands here, where it closes the bag cleanly
-        if main:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, set(STOP_SIGNALS))
-        while (STOP.signum is None and rclpy.ok(context=node.context)
-               and (t_end is None or time.monotonic() < t_end)):
-            executor.spin_once(timeout_sec=0.1)
-            if on_spin is not None:
-                on_spin(time.monotonic() - t0)
+        with stop_signals_noted(raise_after=False):
+            # cpt launch starts its nodes with both blocked (cpt_bringup.procs.popen_node): one pending
+            # since start-up lands here, where it closes the bag cleanly
+            if main:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, set(STOP_SIGNALS))
+            while (STOP.signum is None and rclpy.ok(context=node.context)
+                   and (t_end is None or time.monotonic() < t_end)):
+                executor.spin_once(timeout_sec=0.1)
+                if on_spin is not None:
+                    on_spin(time.monotonic() - t0)
     except KeyboardInterrupt:  # in-process, a ^C before the handler was in place
         pass
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
         executor.remove_node(node)
 
 
