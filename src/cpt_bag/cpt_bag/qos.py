@@ -8,6 +8,8 @@ the enum integers, which ``parse_offered_qos_profiles`` accepts too. The dict fo
 
 from __future__ import annotations
 
+import copy
+import functools
 from typing import Any
 
 import yaml
@@ -72,10 +74,29 @@ def _duration(value: Any, key: str) -> dict[str, int]:
 
 def parse_offered_qos_profiles(text: str) -> list[dict[str, Any]]:
     """Parse the YAML (Jazzy strings or pre-Jazzy integers) into normalised profile dicts."""
+    if len(text) > _CACHED_LEN:  # a hostile bag's megabyte string is parsed, never kept
+        return _parse_offered.__wrapped__(text)
+    return copy.deepcopy(_parse_offered(text))
+
+
+#: longest profile string kept in the cache (a real channel's is ~0.5 kB per publisher)
+_CACHED_LEN = 8192
+
+
+#: libyaml's safe loader where PyYAML has it (it parses a channel's profiles ~10x faster than the
+#: pure-Python one); the same YAML 1.1 rules either way
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+@functools.lru_cache(maxsize=128)
+def _parse_offered(text: str) -> list[dict[str, Any]]:
+    """Cached: a bag's channels mostly carry the same few profile strings, and every reader of the bag
+    (``cpt bag info``, ``declare-offline``, ``verify``) parses them all when it opens it; a
+    BagError is not cached (lru_cache keeps only returned values)."""
     if not text or not text.strip():
         return []
     try:
-        items = yaml.safe_load(text)
+        items = yaml.load(text, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError as exc:
         raise BagError(f"offered_qos_profiles is not YAML: {str(exc).splitlines()[0]}") from None
     if items is None:
