@@ -39,12 +39,14 @@ run: setup
 # The ROS-free tier: every test not marked `graph` (conftest.py marks a test that uses a ROS fixture;
 # there a ROS context is an error), in a few minutes; `make test` is the whole suite (CI runs it).
 check: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 -m "not graph" tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 -m "not graph" $(PYTEST_ARGS) tests src
 
 # Both cores: each graph module on one pytest-xdist worker (conftest.py groups it), two modules side by
-# side on domains of their own; the graph modules and slow batches first, the short tests fill in.
+# side on domains of their own; longest first by tests/durations.json (conftest.py), the short tests
+# fill in; --no-loadscope-reorder: xdist would otherwise reorder the modules by how many tests they
+# hold. PYTEST_ARGS: more pytest options (--write-durations refreshes that file).
 test: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 --dist loadgroup tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 --dist loadgroup --no-loadscope-reorder $(PYTEST_ARGS) tests src
 
 bench: setup
 	$(BIN)/cpt bench
