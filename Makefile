@@ -60,7 +60,7 @@ colcon: setup
 	scripts/colcon_build.sh $(VENV) $(BUILD)/colcon
 
 lint: setup
-	$(BIN)/ruff check src tests
+	$(BIN)/ruff check src tests examples
 
 # The manual (docs/, mkdocs.yml) as a site in build/site; --strict: any warning (a broken link or
 # anchor, a page outside the nav) fails the build. Needs only the pinned dependencies. (NO_MKDOCS_2_WARNING:

@@ -13,4 +13,5 @@ setup_package(__file__, (
     'cpt_foxglove_bridge_node = cpt_bringup.nodes.foxglove_bridge_node:main',
     'cpt_live_view_node = cpt_bringup.nodes.live_view_node:main',
     'cpt_composed_node = cpt_bringup.composed:main',
+    'cpt_layer_node = cpt_bringup.nodes.layer_node:main',
 ))

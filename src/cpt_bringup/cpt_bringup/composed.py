@@ -49,7 +49,9 @@ def entries_for(specs: list[tuple[str, str]]):
     for name, executable in specs:
         main = _entry(executable)
         with collect_nodes() as got:
-            main([executable])
+            # the node's name goes along, as the launcher gives it a process of its own: the generic
+            # layer node (cpt_layer_node) learns its layer from it; the others only record their node
+            main([executable, "--ros-args", "-r", f"__node:={name}"])
         if len(got) != 1:
             raise SystemExit(f"{EXECUTABLE}: {executable} does not run one node through cpt_ros.node.run_node")
         e = got[0]

@@ -285,7 +285,7 @@ def tuned_on(batch: Batch, yaml_text: str | None = None) -> list[int] | dict[str
     run (``tune_<strategy>``) counts only the tuned values it ran with, not those it chose nor the
     declarators its grid tries."""
     from cpt_mission import scenario as scn
-    from cpt_mission.strategies import STRATEGIES
+    from cpt_mission.strategies import BUILTIN, STRATEGIES
 
     if batch.kind == "bench":
         return []
@@ -293,7 +293,8 @@ def tuned_on(batch: Batch, yaml_text: str | None = None) -> list[int] | dict[str
     o = _options(batch.argv)
     sets = o.get("--set", [])
     if batch.kind == "benchmark":
-        strategies = o["--strategies"][0].split(",") if "--strategies" in o else list(STRATEGIES)
+        strategies = (o["--strategies"][0].split(",") if "--strategies" in o
+                      else [n for n in STRATEGIES if n in BUILTIN])  # cpt benchmark's default
         name = (o.get("--scenarios") or ["paper"])[0].split(",")[0]
         return {st: _scenario_seeds(scn.load_scenario(name, [*sets, f"strategy={st}"]), seeds) for st in strategies}
     name = (o.get("--scenario") or ["paper"])[0]

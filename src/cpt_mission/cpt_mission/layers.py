@@ -22,6 +22,10 @@ plume and declare layers; the geofence overrides everything (outside the operati
 else matters, and it steers back into water Avoid-Obstacle has seen from inside).
 The peers' tracing layers sit where the paper's plume behaviors do (above Find-Plume, below
 Declare-Source); no strategy holds two of them, so their order among themselves does not matter.
+
+Installed layer plugins (entry-point group ``cpt.layers``, ``cpt_mission.plugins``) are records of
+this table too, built from their core's ``PARAMS`` (block, builder) and run by the generic node
+``cpt_layer_node``; they sit where the peers do, after them in name order.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ from cpt_behaviors.core.plume_map import PlumeMapBehavior
 from cpt_behaviors.core.reacquire_plume import ReacquirePlume
 from cpt_declare.core.layer import DeclareSourceLayer
 from cpt_mission import params as P
+from cpt_mission import plugins
+from cpt_mission.plugins import PluginError
 from cpt_mission.strategies import STRATEGIES
 from cpt_peers.core.infotaxis import Infotaxis
 from cpt_peers.core.particle_filter import ParticleFilter
@@ -46,7 +52,7 @@ from cpt_peers.core.surge_cast import SurgeCast
 from cpt_peers.core.surge_spiral import SurgeSpiral
 from cpt_ros.types import SENSING_ONLY, Input
 
-__all__ = ["LAYERS", "Layer", "build_all", "by_name", "declare_method", "for_vehicle", "layers_for"]
+__all__ = ["BUILTIN", "LAYERS", "Layer", "build_all", "by_name", "declare_method", "for_vehicle", "layers_for"]
 
 
 def _always(_scenario: dict) -> bool:
@@ -91,7 +97,7 @@ class Layer:
         return self.core(self.params(scenario))
 
 
-LAYERS: tuple[Layer, ...] = (
+_BUILTIN: tuple[Layer, ...] = (
     Layer("find_plume", FindPlume, P.find_plume_params, "cpt_find_plume_node", colour="tab:blue"),
     Layer("maintain_plume", MaintainPlume, P.maintain_plume_params, "cpt_maintain_plume_node", colour="tab:green"),
     Layer("reacquire_plume", ReacquirePlume, P.reacquire_plume_params, "cpt_reacquire_plume_node",
@@ -110,6 +116,35 @@ LAYERS: tuple[Layer, ...] = (
     Layer("geofence", Geofence, P.geofence_params, "cpt_geofence_node",
           enabled=lambda s: s["behaviors"]["geofence"]["enabled"] is True, colour="tab:pink"),
 )
+
+
+def _with_plugins(builtin: tuple[Layer, ...]) -> tuple[Layer, ...]:
+    """cpt's layers and the installed plugins' (below Declare-Source, with the peers), checked against
+    each other and against every strategy."""
+    names = {la.name for la in builtin}
+    added = []
+    for lp in plugins.layer_plugins():
+        if lp.name in names:
+            raise PluginError(f"plugin layer {lp.name!r} (cpt.layers, distribution {lp.distribution}) clashes "
+                              f"with cpt's built-in layer {lp.name!r}; rename its entry point")
+        P.plugin_block(lp.params, lp.name, lp.declare)  # every field has a spec and a plain default
+        added.append(Layer(lp.name, lp.core, P.plugin_params(lp.params, lp.name), plugins.EXECUTABLE,
+                           colour=lp.colour))
+    k = [la.name for la in builtin].index("declare_source")
+    out = (*builtin[:k], *added, *builtin[k:])
+    known = {la.name for la in out}
+    for strategy, chosen in STRATEGIES.items():
+        unknown = [n for n in chosen if n not in known]
+        if unknown:
+            raise PluginError(f"strategy {strategy!r} runs {', '.join(map(repr, unknown))}, which no installed "
+                              f"layer is; layers: {', '.join(sorted(known))}")
+    return out
+
+
+#: every layer, low -> high priority: cpt's own and the installed plugins'
+LAYERS: tuple[Layer, ...] = _with_plugins(_BUILTIN)
+#: the names of cpt's own layers
+BUILTIN = frozenset(la.name for la in _BUILTIN)
 
 
 def for_vehicle(scenario: dict) -> dict:

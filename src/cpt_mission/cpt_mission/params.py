@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
+from typing import Any
 
 from cpt_behaviors.core.avoid_obstacle import AvoidObstacleParams
 from cpt_behaviors.core.declare_source import DeclareSourceParams
@@ -22,6 +24,7 @@ from cpt_behaviors.core.reacquire_plume import ReacquirePlumeParams
 from cpt_behaviors.core.types import DetectionParams
 from cpt_declare.core.layer import DeclareSourceLayerParams
 from cpt_declare.core.methods import DeclareParams
+from cpt_mission.plugins import PluginError, layer_plugins
 from cpt_mission.strategies import STRATEGIES
 from cpt_peers.core.encounter import EncounterParams
 from cpt_peers.core.infotaxis import InfotaxisParams
@@ -58,6 +61,12 @@ SECTIONS: dict[str, tuple[type, ...]] = {
     "declare.": (DeclareParams,),
     "camera.": (CameraTriggerParams,),
 }
+#: a layer plugin's block is its params dataclass (``plugin_block``); a clash with a built-in's is
+#: reported by ``cpt_mission.layers``
+for _lp in layer_plugins():
+    SECTIONS.setdefault(f"behaviors.{_lp.name}.", (_lp.params,))
+    if _lp.declare is not None:
+        SECTIONS.setdefault(f"behaviors.{_lp.name}.declare.", (_lp.declare,))
 
 _SENSORS = tuple((f"sensors.{s}.{k}", ((SensorParams, f"{s}_{k}"),))
                  for s in ("fluorometer", "current", "nav") for k in ("rate", "noise_std"))
@@ -280,9 +289,66 @@ def particle_filter_params(s: dict) -> ParticleFilterParams:
                  sample_period=_sample_period(s), home=home_params(s), **_area(s))
 
 
+#: fields of a layer plugin's params dataclass that the scenario fills from keys every layer shares, as
+#: the built-in layers' builders do (not keys of its block): the detector, the operating area, how
+#: goal-seeking layers command speed, the fluorometer's sample period
+PLUGIN_CONTEXT: dict[str, Callable[[dict], Any]] = {
+    "detection": detection_params,
+    **{k: (lambda s, k=k: _area(s)[k]) for k in ("x_min", "x_max", "y_min", "y_max")},
+    "speed_over_ground": lambda s: _speed_mode(s)["speed_over_ground"],
+    "max_speed": lambda s: _speed_mode(s)["max_speed"],
+    "sample_period": _sample_period,
+}
+
+
+def _plain_defaults(cls: type, where: str, skip=()) -> dict:
+    out: dict = {}
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        at = f"{where}: field {cls.__name__}.{f.name}"
+        if field_spec(cls, f.name) is None:
+            raise PluginError(f"{at} has no cpt_ros.fields.spec(default, lo=..., hi=..., unit=...): its bounds "
+                              "check the scenario and the node")
+        value = getattr(cls(), f.name)
+        if dataclasses.is_dataclass(value):
+            raise PluginError(f"{at} is a nested dataclass; a plugin's block has plain fields (and "
+                              f"{', '.join(PLUGIN_CONTEXT)} from the scenario)")
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def plugin_block(cls: type, name: str, declare: type | None = None) -> dict:
+    """A layer plugin's scenario block ``behaviors.<name>``: its params dataclass's defaults, every
+    field but ``PLUGIN_CONTEXT``'s (so a plugin writes no YAML), and its own declaration rule's
+    (``declare``: ``behaviors.<name>.declare``, fields of ``declare.*``). Each field needs a
+    ``cpt_ros.fields.spec``: its bounds and unit check ``--set`` as ``-p`` on its node."""
+    out = _plain_defaults(cls, f"layer plugin {name!r}", skip=tuple(PLUGIN_CONTEXT))
+    if declare is not None:
+        rule = _plain_defaults(declare, f"layer plugin {name!r} DECLARE")
+        unknown = set(rule) - {f.name for f in dataclasses.fields(DeclareParams)}
+        if unknown or "declare" in out:
+            raise PluginError(f"layer plugin {name!r}: DECLARE's fields must be declare.* fields, not "
+                              f"{', '.join(sorted(unknown or {'declare'}))}")
+        out["declare"] = rule
+    return out
+
+
+def plugin_params(cls: type, name: str) -> Callable[[dict], Any]:
+    """The params builder of layer plugin ``name``: its block ``behaviors.<name>`` and the shared keys."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    shared = {k: f for k, f in PLUGIN_CONTEXT.items() if k in names}
+
+    def build(s: dict):
+        return _fill(cls, s["behaviors"][name], **{k: f(s) for k, f in shared.items()})
+
+    return build
+
+
 #: strategy -> the dataclass of its own declaration rule (scenario block ``behaviors.<strategy>.declare``):
 #: the peers whose LCDPs the Declare-Source layer declares from
-DECLARE_RULES = {"surge_cast": SurgeCastDeclare, "surge_spiral": SurgeSpiralDeclare}
+DECLARE_RULES = {"surge_cast": SurgeCastDeclare, "surge_spiral": SurgeSpiralDeclare,
+                 **{lp.name: lp.declare for lp in layer_plugins() if lp.declare is not None}}
 
 
 def declare_rules(s: dict) -> dict:

@@ -1,7 +1,8 @@
 """Scenarios: the built-in `paper` scenario is the schema; files and `--set` override it.
 
 A scenario is a nested dict loaded from YAML. Every key a user may give exists in
-``scenarios/paper.yaml`` (with its provenance in a comment there); a file gives any subset and
+``scenarios/paper.yaml`` (with its provenance in a comment there) or, for an installed layer
+plugin, in its params dataclass (``schema``); a file gives any subset and
 is merged over it, then each ``--set a.b=v`` overrides one key. Validation names the nearest
 valid key for a typo and says what is allowed for a bad value, in one line (``ScenarioError``).
 
@@ -31,6 +32,7 @@ import yaml
 
 from cpt_mission import layers as L
 from cpt_mission import params as P
+from cpt_mission import plugins
 from cpt_mission.files import NotAFile, open_regular
 from cpt_ros.fields import FieldError, validate_value
 from cpt_ros.yamltext import TooLarge, load
@@ -114,6 +116,20 @@ def _builtin_parsed(name: str) -> dict:
 def _builtin(name: str) -> dict:
     """A built-in scenario's dict (a fresh copy: callers change it); parsed once per process."""
     return copy.deepcopy(_builtin_parsed(name))
+
+
+@functools.lru_cache(maxsize=1)
+def _schema_parsed() -> dict:
+    """`paper` with every layer plugin's block (``behaviors.<name>``, its params' defaults): the schema."""
+    out = copy.deepcopy(_builtin_parsed("paper"))
+    for lp in plugins.layer_plugins():
+        out["behaviors"][lp.name] = P.plugin_block(lp.params, lp.name, lp.declare)
+    return out
+
+
+def schema() -> dict:
+    """Every key a scenario may give, with its default (a fresh copy: callers change it)."""
+    return copy.deepcopy(_schema_parsed())
 
 
 def _paths(d: dict, prefix: str = "") -> list[str]:
@@ -283,15 +299,15 @@ def load_scenario_text(text: str, origin: str, sets: list[str] | None = None, de
 
 
 def _compose(overlay: dict | None, name: str, sets: list[str] | None, unknown: list[str] | None = None) -> dict:
-    schema = _builtin("paper")
-    valid = _paths(schema)
-    scenario = copy.deepcopy(schema)
+    schema_ = schema()
+    valid = _paths(schema_)
+    scenario = copy.deepcopy(schema_)
     if overlay is not None:
         overlay.pop("name", None)
-        _merge(scenario, overlay, schema, "", valid, unknown)
+        _merge(scenario, overlay, schema_, "", valid, unknown)
     for item in sets or []:
         key, value = parse_set(item)
-        _merge(scenario, _nest(key, value), schema, "", valid)
+        _merge(scenario, _nest(key, value), schema_, "", valid)
     scenario["name"] = name
     resolve_declare(scenario, _declare_keys(overlay, sets))
     _check_consistency(scenario)

@@ -38,7 +38,7 @@ def add_arguments(p):
     from cpt_experiments.montecarlo import default_workers
 
     p.add_argument("--strategies", default=None, metavar="A,B,...",
-                   help="strategies to compare (default: all of them, the paper's first)")
+                   help="strategies to compare (default: cpt's own, the paper's first; a plugin's by name)")
     p.add_argument("--scenarios", nargs="+", default=["paper"], metavar="NAME,...|FILE",
                    help="built-in scenario names and/or YAML files, comma- or space-separated; a file's cell "
                         "is named by its file stem (default paper)")
@@ -56,10 +56,10 @@ def add_arguments(p):
 
 
 def _strategies(text: str | None) -> list[str]:
-    from cpt_mission.strategies import STRATEGIES
+    from cpt_mission.strategies import BUILTIN, STRATEGIES
 
-    if text is None:
-        return list(STRATEGIES)
+    if text is None:  # what a recorded `cpt benchmark` ran does not change with what is installed
+        return [n for n in STRATEGIES if n in BUILTIN]
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise CptError("--strategies: expected a comma-separated list, e.g. paper,infotaxis")

@@ -12,6 +12,7 @@ import threading
 import cpt_bringup
 from cpt_bringup import cli as cli_pkg
 from cpt_mission.errors import CptError
+from cpt_ros.plugins import PluginError
 
 
 def _subcommand_modules():
@@ -75,7 +76,11 @@ def stop_signals_interrupt() -> None:
 def main(argv: list[str] | None = None) -> int:
     """``argv`` None: the process's own command line (the ``cpt`` script), which a command using ROS
     ends without destroying its DDS participant (``cpt_ros.node.ros_session``)."""
-    parser = build_parser()
+    try:
+        parser = build_parser()  # imports the registries: a broken plugin is one line, as bad input is
+    except PluginError as exc:
+        print(f"cpt: error: {exc}", file=sys.stderr)
+        return 2
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
@@ -98,6 +103,9 @@ def _dispatch(args) -> int:
     except CptError as exc:
         print(f"cpt {args.command}: error: {exc}", file=sys.stderr)
         return exc.code
+    except PluginError as exc:  # a registry first imported by the command
+        print(f"cpt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"cpt {args.command}: interrupted", file=sys.stderr)
         return 130
