@@ -30,6 +30,18 @@ def _cpt(args, timeout=300):
     return subprocess.run(CPT + args, capture_output=True, text=True, timeout=timeout, env=procs.ros_env())
 
 
+def assert_same_mission(a: dict, b: dict, strategy: str) -> None:
+    """Two mission JSONs of ``strategy`` (the runner's, the graph's) are the same declaring mission:
+    the declared point to 1e-9 m, every time, the LCDP count, the path lengths (also
+    tests/test_plugins.py, for a plugin's strategy)."""
+    assert a["strategy"] == b["strategy"] == strategy
+    assert a["outcome"] == b["outcome"]
+    assert a["declared"] is not None and b["declared"] is not None
+    assert math.dist(a["declared"], b["declared"]) <= 1e-9, (a["declared"], b["declared"])
+    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed", "method", "path_m", "path_total_m"):
+        assert a[key] == b[key], (key, a[key], b[key])
+
+
 def _seed(strategy: str) -> tuple[int, dict]:
     from cpt_mission.mission import run_mission
     from cpt_mission.scenario import load_scenario
@@ -51,13 +63,7 @@ def test_peer_strategy_through_the_graph_equals_the_runner(strategy, ros_domain,
     launched = _cpt(["launch", *args, "--domain", str(ros_domain), "--run-dir", str(tmp_path / "run"), "--timeout", "250"])
     assert launched.returncode == 0, launched.stderr[-2000:]
     assert "Traceback" not in launched.stderr
-    a, b = json.loads(mission.stdout), json.loads(launched.stdout)
-    assert a["strategy"] == b["strategy"] == strategy
-    assert a["outcome"] == b["outcome"]
-    assert a["declared"] is not None and b["declared"] is not None
-    assert math.dist(a["declared"], b["declared"]) <= 1e-9, (a["declared"], b["declared"])
-    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "seed", "method", "path_m", "path_total_m"):
-        assert a[key] == b[key], (key, a[key], b[key])
+    assert_same_mission(json.loads(mission.stdout), json.loads(launched.stdout), strategy)
     run = tmp_path / "run"
     from cpt_bringup.graph import run_logs
     from cpt_mission.layers import LAYERS, layers_for

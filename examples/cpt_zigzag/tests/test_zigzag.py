@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from cpt_zigzag.core import Zigzag, ZigzagParams
 
 from cpt_behaviors.core.types import Sensing
-from cpt_zigzag.core import Zigzag, ZigzagParams
 
 HIT, MISS = 10.0, 0.0
 
