@@ -159,6 +159,21 @@ class Core:
     "no_import": ("[cpt.layers]\nwander = brokenplug:Core", "import numpy_which_is_not_there\n",
                   "plugin 'wander' (cpt.layers = brokenplug:Core, distribution cpt-broken-plugin) does not import: "
                   "ModuleNotFoundError"),
+    "no_spec": ("[cpt.layers]\nwander = brokenplug:Core", _OK_PARAMS + """
+@dataclass(frozen=True)
+class Q:
+    gain: float = 1.0
+
+class Core:
+    PARAMS = Q
+    def step(self, s): return Command("wander", False)
+""", "layer plugin 'wander': field Q.gain has no cpt_ros.fields.spec(default, lo=..., hi=..., unit=...)"),
+    "no_pop": ("[cpt.layers]\nwander = brokenplug:Core", _OK_PARAMS + """
+class Core:
+    PARAMS = P
+    OUTPUTS = ("lcdp",)
+    def step(self, s): return Command("wander", False)
+""", "distribution cpt-broken-plugin): core Core reports 'lcdp' but has no pop_lcdp"),
     "declarator_clash": ("[cpt.declarators]\nsiz_t = brokenplug:Core", "Core = object\n",
                          "plugin declarator 'siz_t' (cpt.declarators, distribution cpt-broken-plugin) clashes with "
                          "cpt's built-in declarator"),

@@ -63,11 +63,14 @@ def main(args=None) -> int:
             raise
         print(exc.code, file=sys.stderr)
         return 2
+    from cpt_behaviors.core.avoid_obstacle import SonarScan
     from cpt_ros.layer_node import ReportingLayerNode
     from cpt_ros.node import run_node
 
     def build():
-        node = ReportingLayerNode(layer.name, layer.core, layer.core.PARAMS())
+        # a sonar scan reaches the core as the runner gives it (cpt_mission.mission: a SonarScan)
+        node = ReportingLayerNode(layer.name, layer.core, layer.core.PARAMS(),
+                                  decoders={"scan": lambda fields: SonarScan(*fields)})
         node.declare_parameter("layer", layer.name)  # for `ros2 param get`; read-only like every parameter
         return node
 
