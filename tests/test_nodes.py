@@ -73,7 +73,9 @@ def test_bad_sensor_messages_are_rejected_counted_and_survived(layer, ros_contex
     """Every layer node (the registry's): NaN/inf, a NaN pose and stamps going backwards are rejected and
     counted by reason (finite readings below zero are valid, counted); the node keeps answering every
     tick, never a traceback."""
-    p = spawn([procs.executable(by_name(layer).executable), "--ros-args", "-p", "reliable_sensors:=true"])
+    la = by_name(layer)  # the node's name tells the generic node (a plugin layer's) which layer it runs
+    p = spawn([procs.executable(la.executable), "--ros-args", "-r", f"__node:={la.node_name}", "-p",
+               "reliable_sensors:=true"])
     veh = Vehicle(ros_context, "/sensors/")
     veh.odom = veh.node.create_publisher(Odometry, "/nav/odom", RELIABLE)
     cmds, diags = [], DiagnosticsLog()

@@ -55,8 +55,9 @@ def test_runner_graph_and_arbiter_follow_the_registry():
 
 
 def test_every_layer_has_a_console_script_and_a_scenario_block():
+    # cpt_bringup: cpt_layer_node, the node of an installed plugin's layers
     scripts = "".join((ROOT / "src" / p / "setup.py").read_text() for p in ("cpt_behaviors", "cpt_declare",
-                                                                                 "cpt_peers"))
+                                                                                 "cpt_peers", "cpt_bringup"))
     paper = load_scenario("paper")
     for la in L.LAYERS:
         assert f"'{la.executable} = " in scripts, la.executable
