@@ -14,6 +14,7 @@ the distribution that declared it, never a traceback.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any
@@ -49,11 +50,18 @@ class Plugin:
                            f"{self.distribution}): {what}")
 
 
+@functools.cache
+def _installed():
+    """Every installed distribution's entry points, read once per process (~20 ms a scan; three
+    registries ask, in every node process too)."""
+    return entry_points()
+
+
 def load(group: str) -> tuple[Plugin, ...]:
     """Every entry point of ``group``, imported, in name order (the same order in every process)."""
     out = []
     seen: dict[str, str] = {}
-    for ep in sorted(entry_points(group=group), key=lambda e: (e.name, e.value)):
+    for ep in sorted(_installed().select(group=group), key=lambda e: (e.name, e.value)):
         dist = ep.dist.name if ep.dist is not None else "?"
         if ep.name in seen and seen[ep.name] != dist:
             raise PluginError(f"plugin {ep.name!r} ({group}) is declared by two distributions, {seen[ep.name]} "
