@@ -307,13 +307,13 @@ def _plain_defaults(cls: type, where: str, skip=()) -> dict:
         if f.name in skip:
             continue
         at = f"{where}: field {cls.__name__}.{f.name}"
-        if field_spec(cls, f.name) is None:
-            raise PluginError(f"{at} has no cpt_ros.fields.spec(default, lo=..., hi=..., unit=...): its bounds "
-                              "check the scenario and the node")
         value = getattr(cls(), f.name)
         if dataclasses.is_dataclass(value):
             raise PluginError(f"{at} is a nested dataclass; a plugin's block has plain fields (and "
                               f"{', '.join(PLUGIN_CONTEXT)} from the scenario)")
+        if field_spec(cls, f.name) is None:
+            raise PluginError(f"{at} has no cpt_ros.fields.spec(default, lo=..., hi=..., unit=...): its bounds "
+                              "check the scenario and the node")
         out[f.name] = list(value) if isinstance(value, tuple) else value
     return out
 
