@@ -15,10 +15,16 @@ runner and the ROS graph run one pipeline. One control tick k (period ``mission.
 6. the world follows the guidance to t_{k+1} and corrects the move for obstacles.
 
 Scoring follows Li et al. Sec. IV (``cpt_sim.core.scoring``).
+
+A *pilot* (``Mission(..., pilot=f)``) takes the place of steps 2-5: the world follows
+``f(sensing)``'s (heading, speed) and nothing declares. It is how an outside decision-maker, a
+Gymnasium agent (``cpt_gym``) or a test's fixed action sequence, drives this same world side; the
+mission then ends at T_max and reports the references' rule (``t_arrive_s``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from cpt_behaviors.core.arbiter import Arbiter, ArbiterParams
@@ -26,9 +32,21 @@ from cpt_behaviors.core.avoid_obstacle import SonarScan
 from cpt_mission import params as P
 from cpt_mission.layers import declare_method, layers_for
 from cpt_ros.blas import one_blas_thread
-from cpt_ros.types import Command, lower_wish
+from cpt_ros.types import Command, Sensing, lower_wish
 from cpt_ros.wire import scan_over_wire, sensing_over_wire
 from cpt_sim.core.pipeline import SimMission, WorldTick
+
+
+#: an outside decision-maker: the tick's Sensing -> (heading rad ENU, speed m/s) the world follows
+Pilot = Callable[[Sensing], tuple[float, float]]
+#: the name a pilot's ticks are counted under (``active_ticks``, the trace)
+PILOT = "pilot"
+
+
+def sensing(tick: WorldTick) -> Sensing:
+    """What every layer (and a pilot) sees at this tick: the readings as they cross the wire."""
+    r = tick.readings
+    return sensing_over_wire(tick.t, r.x, r.y, r.yaw, r.flow_u, r.flow_v, r.concentration)
 
 
 @dataclass
@@ -45,7 +63,7 @@ class Trace:
 class Mission:
     """One seeded mission; ``tick()`` advances one control period, ``result()`` scores it."""
 
-    def __init__(self, scenario: dict, seed: int, trace: bool = False):
+    def __init__(self, scenario: dict, seed: int, trace: bool = False, pilot: Pilot | None = None):
         one_blas_thread()  # a mission is one process's serial work (cpt_ros.blas)
         self.scenario = scenario
         self.seed = int(seed)
@@ -54,7 +72,8 @@ class Mission:
         self.t0 = self.sim.t0
         self.period = self.sim.period
         self.sonar = self.sim.p.sonar
-        self.layer_specs = layers_for(scenario)
+        self.pilot = pilot
+        self.layer_specs = layers_for(scenario) if pilot is None else ()
         self.layers = tuple(la.name for la in self.layer_specs)
         self.cores = {la.name: la.build(scenario) for la in self.layer_specs}
         self.arbiter = Arbiter(ArbiterParams.from_order(self.layers))
@@ -94,8 +113,26 @@ class Mission:
         if self.done:
             return False
         tick = self.sim.sense()
-        r = tick.readings
-        s = sensing_over_wire(tick.t, r.x, r.y, r.yaw, r.flow_u, r.flow_v, r.concentration)
+        s = sensing(tick)
+        if self.pilot is not None:
+            heading, speed = self.pilot(s)
+            active = PILOT
+        else:
+            heading, speed, active = self._stack(tick, s)
+        if self.trace is not None:
+            self.trace.t.append(tick.t)
+            self.trace.x.append(tick.truth.x)
+            self.trace.y.append(tick.truth.y)
+            self.trace.active.append(active)
+        if self.sim.finished(tick.t):
+            self.done = True
+            return False
+        self.sim.advance(heading, speed, active)
+        return True
+
+    def _stack(self, tick: WorldTick, s: Sensing) -> tuple[float, float, str]:
+        """Steps 2-5 of the tick: the layers, their outputs, the arbiter, the offset -1 hand-over;
+        the guidance (heading, speed) and the layer it came from."""
         if tick.picture is not None:
             self.verify_source(tick.picture)
         now = {"scan": self._scan(tick)} if self._needs_scan else {}
@@ -105,16 +142,7 @@ class Mission:
         result = self.arbiter.step(tick.t, commands, yaw=s.yaw)
         for notify, what, k in self._after:
             notify(lower_wish(commands[:k], self.layers[:k]) if what == "wanted" else result.command)
-        if self.trace is not None:
-            self.trace.t.append(tick.t)
-            self.trace.x.append(tick.truth.x)
-            self.trace.y.append(tick.truth.y)
-            self.trace.active.append(result.active_behavior)
-        if self.sim.finished(tick.t):
-            self.done = True
-            return False
-        self.sim.advance(result.command.heading, result.command.speed, result.active_behavior)
-        return True
+        return result.command.heading, result.command.speed, result.active_behavior
 
     def _route_outputs(self, t: float) -> None:
         """Each layer's outputs of this tick, low -> high priority: to the layers that consume them
@@ -156,8 +184,8 @@ class Mission:
     def result(self) -> dict:
         """The fixed mission JSON keys plus detail keys used by Monte Carlo."""
         out = self.sim.result()
-        out["method"] = declare_method(self.scenario)
-        out["strategy"] = self.scenario.get("strategy", "paper")
+        out["method"] = declare_method(self.scenario) if self.pilot is None else None
+        out["strategy"] = self.scenario.get("strategy", "paper") if self.pilot is None else PILOT
         return out
 
 
