@@ -436,34 +436,59 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, fbuf, buf, sbuf):
         interp = k % adv_every == 0
         kick = (k + 1) % disp_every == 0
         kn = float(k + 1)
-        j = 0
-        for i in range(n):
-            if interp:
-                u, v = bilerp_inside(G, gx0, gy0, idx_, idy_, F[0, i], F[1, i])
-            else:
-                u = F[3, i]
-                v = F[4, i]
-            x = F[0, i] + u * dt
-            y = F[1, i] + v * dt
-            if kick:
-                age = kn - F[2, i]
-                if age >= disp_every:
-                    s = kick_full
+        if not (interp or kick):
+            # a plain step (8 in 10 at the defaults): p += (u, v) dt with the stored velocities, a loop
+            # LLVM vectorises; the order-preserving removal runs only if a filament left the area. The
+            # same arithmetic in the same order as the general loop below, so the state is bit-identical.
+            inside = True
+            for i in range(n):
+                x = F[0, i] + F[3, i] * dt
+                y = F[1, i] + F[4, i] * dt
+                F[0, i] = x
+                F[1, i] = y
+                inside &= (x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1)
+            j = n
+            if not inside:
+                j = 0
+                for i in range(n):
+                    x = F[0, i]
+                    y = F[1, i]
+                    if x0 <= x <= x1 and y0 <= y <= y1:
+                        for r in range(5):
+                            F[r, j] = F[r, i]
+                        j += 1
+                    else:
+                        IS[S_REMOVED] += 1
+                        FS[F_AGE_SUM] += (kn - F[2, i]) * dt
+        else:
+            j = 0
+            for i in range(n):
+                if interp:
+                    u, v = bilerp_inside(G, gx0, gy0, idx_, idy_, F[0, i], F[1, i])
                 else:
-                    s = sigma * math.sqrt(age * dt)
-                x += s * buf[idx]
-                y += s * buf[idx + 1]
-                idx += 2
-            if x0 <= x <= x1 and y0 <= y <= y1:
-                F[0, j] = x
-                F[1, j] = y
-                F[2, j] = F[2, i]
-                F[3, j] = u
-                F[4, j] = v
-                j += 1
-            else:
-                IS[S_REMOVED] += 1
-                FS[F_AGE_SUM] += (kn - F[2, i]) * dt
+                    u = F[3, i]
+                    v = F[4, i]
+                x = F[0, i] + u * dt
+                y = F[1, i] + v * dt
+                if kick:
+                    age = kn - F[2, i]
+                    if age >= disp_every:
+                        s = kick_full
+                    else:
+                        s = sigma * math.sqrt(age * dt)
+                    x += s * buf[idx]
+                    y += s * buf[idx + 1]
+                    idx += 2
+                if x0 <= x <= x1 and y0 <= y <= y1:
+                    F[0, j] = x
+                    F[1, j] = y
+                    F[2, j] = F[2, i]
+                    F[3, j] = u
+                    F[4, j] = v
+                    j += 1
+                else:
+                    IS[S_REMOVED] += 1
+                    FS[F_AGE_SUM] += (kn - F[2, i]) * dt
         n = j
         t_end = kn * dt
         while FS[F_TNEXT] <= t_end:
