@@ -3,7 +3,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 BUILD  := build
-PKGS   := cpt_ros cpt_sim cpt_behaviors cpt_declare cpt_peers cpt_vision cpt_viz cpt_mission cpt_bag cpt_experiments cpt_bringup
+PKGS   := cpt_ros cpt_sim cpt_behaviors cpt_declare cpt_peers cpt_vision cpt_viz cpt_mission cpt_bag cpt_experiments cpt_gym cpt_bringup
 MSGS   := $(wildcard src/cpt_interfaces/msg/*.msg)
 # tf2_msgs/TFMessage, built only where tf2_msgs is missing (scripts/build_interfaces.sh)
 TF2    := vendor/tf2_msgs/CMakeLists.txt vendor/tf2_msgs/package.xml vendor/tf2_msgs/msg/TFMessage.msg
