@@ -23,6 +23,7 @@
   <exec_depend>cpt_mission</exec_depend>
   <exec_depend>cpt_bag</exec_depend>
   <exec_depend>cpt_experiments</exec_depend>
+  <exec_depend>cpt_gym</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,0 +1,147 @@
+"""Benchmark of the Gymnasium environment ``cpt/PlumeTracing-v0`` (cpt_gym; docs/environment.md).
+
+Keys:
+
+* ``gym_steps_per_s`` — env steps per wall second of one environment as ``gymnasium.make`` gives it
+  (its checker and order wrappers included), stepped inside an episode of the paper scenario with a
+  precomputed action sequence (the agent costs nothing); the best of 3 repetitions, the machine being
+  shared. One process, one core.
+* ``gym_vec8_steps_per_s`` — env steps per wall second (8 × vector steps) of
+  ``gymnasium.make_vec(..., num_envs=8, vectorization_mode="sync")``, autoreset included.
+* ``gym_step_over_runner_tick`` — one env step's wall time over the in-process runner's median tick
+  (``Mission.tick``, the paper scenario, seed 1, every layer and the arbiter), measured in the same run.
+
+Detail keys: the raw environment (``env.unwrapped``), the async vector of 8 (8 processes on this
+machine's cores), the CPU-time rate of one env, the reset (spin-up) time, where a step's time goes
+(the world's ten 0.01 s steps, its sensing, the rest), and the machine's 1-minute load before and after.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+import time
+
+import numpy as np
+
+KEYS = ["gym_steps_per_s", "gym_vec8_steps_per_s", "gym_step_over_runner_tick"]
+SEED = 1
+REPS = 3
+
+
+def _actions(n: int) -> list[np.ndarray]:
+    """A slow circle at 2 m/s (stays near home, in the plume's area, for ~1000 steps a lap)."""
+    return [np.array([((0.006 * k + math.pi) % (2 * math.pi)) - math.pi, 2.0]) for k in range(n)]
+
+
+def _runner_tick_us() -> float:
+    from cpt_mission.mission import Mission
+    from cpt_mission.scenario import load_scenario
+
+    m = Mission(load_scenario("paper", []), SEED)
+    ns = []
+    while True:
+        t0 = time.perf_counter_ns()
+        more = m.tick()
+        ns.append(time.perf_counter_ns() - t0)
+        if not more:
+            break
+    return statistics.median(ns) / 1e3
+
+
+def _step_rate(env, actions) -> tuple[float, float]:
+    """(best wall µs, best CPU µs) per step over REPS episodes' first len(actions) steps."""
+    wall = cpu = math.inf
+    for _ in range(REPS):
+        env.reset(seed=SEED)
+        step = env.step
+        t0, c0 = time.perf_counter(), time.process_time()
+        for a in actions:
+            step(a)
+        wall = min(wall, (time.perf_counter() - t0) / len(actions) * 1e6)
+        cpu = min(cpu, (time.process_time() - c0) / len(actions) * 1e6)
+    return wall, cpu
+
+
+def _vec_rate(mode: str, n_steps: int) -> float:
+    import gymnasium as gym
+
+    vec = gym.make_vec("cpt/PlumeTracing-v0", num_envs=8, vectorization_mode=mode)
+    try:
+        batch = np.stack(_actions(8))
+        vec.reset(seed=SEED)
+        vec.step(batch)
+        best = math.inf
+        for _ in range(REPS):
+            t0 = time.perf_counter()
+            for _ in range(n_steps):
+                vec.step(batch)
+            best = min(best, time.perf_counter() - t0)
+    finally:
+        vec.close()
+    return 8 * n_steps / best
+
+
+def _parts_us(n: int) -> dict:
+    """Where one step's time goes: the world side's advance (ten 0.01 s steps) and sense, the Sensing."""
+    from cpt_gym.env import PlumeTracingEnv
+    from cpt_mission.mission import PILOT, sensing
+
+    env = PlumeTracingEnv()
+    env.reset(seed=SEED)
+    sim = env.sim
+    out = {}
+    for name, call in (("advance", lambda: sim.advance(1.0, 2.0, PILOT)), ("sense", sim.sense)):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            call()
+        out[name] = (time.perf_counter() - t0) / n * 1e6
+    tick = sim.sense()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        sensing(tick)
+    out["sensing"] = (time.perf_counter() - t0) / n * 1e6
+    return out
+
+
+def run(quick: bool = False) -> dict:
+    import gymnasium as gym
+
+    import cpt_gym  # noqa: F401  (registers cpt/PlumeTracing-v0)
+
+    load_start = os.getloadavg()[0]
+    n = 2000 if quick else 8000
+    env = gym.make("cpt/PlumeTracing-v0")
+    t0 = time.perf_counter()
+    env.reset(seed=SEED)  # the first also loads the numba cache
+    first_reset = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    env.reset(seed=SEED + 1)
+    reset_s = time.perf_counter() - t0
+    actions = _actions(n)
+    wrapped_us, wrapped_cpu_us = _step_rate(env, actions)
+    raw_us, _ = _step_rate(env.unwrapped, actions)
+    tick_us = _runner_tick_us()
+    vec_steps = 200 if quick else 1000
+    vec8 = _vec_rate("sync", vec_steps)
+    vec8_async = _vec_rate("async", vec_steps)
+    parts = _parts_us(n // 4)
+    return {
+        "gym_steps_per_s": round(1e6 / wrapped_us),
+        "gym_vec8_steps_per_s": round(vec8),
+        "gym_step_over_runner_tick": round(wrapped_us / tick_us, 3),
+        "gym_step_us": round(wrapped_us, 2),
+        "gym_steps_per_cpu_s": round(1e6 / wrapped_cpu_us),
+        "gym_raw_steps_per_s": round(1e6 / raw_us),
+        "gym_async_vec8_steps_per_s": round(vec8_async),
+        "gym_runner_tick_us": round(tick_us, 2),
+        "gym_world_advance_us": round(parts["advance"], 2),
+        "gym_world_sense_us": round(parts["sense"], 2),
+        "gym_sensing_us": round(parts["sensing"], 2),
+        "gym_reset_ms": round(reset_s * 1e3, 1),
+        "gym_first_reset_s": round(first_reset, 3),
+        "gym_steps": n,
+        "gym_load_start": round(load_start, 2),
+        "gym_load_end": round(os.getloadavg()[0], 2),
+    }
