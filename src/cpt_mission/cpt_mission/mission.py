@@ -36,7 +36,6 @@ from cpt_ros.types import Command, Sensing, lower_wish
 from cpt_ros.wire import scan_over_wire, sensing_over_wire
 from cpt_sim.core.pipeline import SimMission, WorldTick
 
-
 #: an outside decision-maker: the tick's Sensing -> (heading rad ENU, speed m/s) the world follows
 Pilot = Callable[[Sensing], tuple[float, float]]
 #: the name a pilot's ticks are counted under (``active_ticks``, the trace)
