@@ -38,6 +38,7 @@ nav:
       - Live view: live-view.md
       - Experiments and sweeps: experiments.md
       - Strategies and plugins: strategies.md
+      - The Gymnasium environment: environment.md
       - Benchmarks: benchmarks.md
       - Troubleshooting: troubleshooting.md
   - Contributing:

@@ -8,7 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>cpt_ros</exec_depend>
   <exec_depend>cpt_sim</exec_depend>
+  <exec_depend>cpt_behaviors</exec_depend>
   <exec_depend>cpt_mission</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -8,8 +8,9 @@ Keys:
   shared. One process, one core.
 * ``gym_vec8_steps_per_s`` — env steps per wall second (8 × vector steps) of
   ``gymnasium.make_vec(..., num_envs=8, vectorization_mode="sync")``, autoreset included.
-* ``gym_step_over_runner_tick`` — one env step's wall time over the in-process runner's median tick
-  (``Mission.tick``, the paper scenario, seed 1, every layer and the arbiter), measured in the same run.
+* ``gym_step_over_runner_tick`` — one env step's wall time over the in-process runner's mean tick
+  (``Mission.tick`` over a whole mission: the paper scenario, seed 1, every layer and the arbiter; best
+  of 3), measured in the same run.
 
 Detail keys: the raw environment (``env.unwrapped``), the async vector of 8 (8 processes on this
 machine's cores), the CPU-time rate of one env, the reset (spin-up) time, where a step's time goes
@@ -20,7 +21,6 @@ from __future__ import annotations
 
 import math
 import os
-import statistics
 import time
 
 import numpy as np
@@ -36,18 +36,20 @@ def _actions(n: int) -> list[np.ndarray]:
 
 
 def _runner_tick_us() -> float:
+    """The runner's mean wall µs per tick over a whole mission (the mean, as the env's rate is: the
+    world's buffer refills, ~1 ms every ~80 ticks, count in both)."""
     from cpt_mission.mission import Mission
     from cpt_mission.scenario import load_scenario
 
-    m = Mission(load_scenario("paper", []), SEED)
-    ns = []
-    while True:
-        t0 = time.perf_counter_ns()
-        more = m.tick()
-        ns.append(time.perf_counter_ns() - t0)
-        if not more:
-            break
-    return statistics.median(ns) / 1e3
+    best = math.inf
+    for _ in range(REPS):
+        m = Mission(load_scenario("paper", []), SEED)
+        ticks = 0
+        t0 = time.perf_counter()
+        while m.tick():
+            ticks += 1
+        best = min(best, (time.perf_counter() - t0) / (ticks + 1) * 1e6)
+    return best
 
 
 def _step_rate(env, actions) -> tuple[float, float]:

@@ -12,7 +12,7 @@ from cpt_bringup import bench as graph_benches
 from cpt_experiments import bench as benches
 
 COMMAND = "bench"
-HELP = "measure speed: simulator step, graph real-time factor, bag reading, vision fps, plume map, Monte Carlo"
+HELP = "measure speed: simulator step, graph real-time factor, bag reading, vision fps, plume map, Monte Carlo, Gymnasium env"
 DESCRIPTION = (
     "Runs each benchmark in cpt_experiments.bench and cpt_bringup.bench and prints its figures. --json prints one JSON "
     "object whose keys include sim_step_us, sim_realtime_factor, sim_speedup_vs_loop, "
@@ -25,7 +25,9 @@ DESCRIPTION = (
     "missions per wall second of cpt montecarlo (Dask, 2 workers, the first 300 missions of --seed 2026, "
     "cluster start-up included) on the paper scenario; montecarlo_best_missions_per_s: the same (200 missions) "
     "for declare.method=refined with the plume map, the best-scoring configuration. --only montecarlo runs "
-    "these (~1.5 min idle)."
+    "these (~1.5 min idle). gym_steps_per_s, gym_vec8_steps_per_s, gym_step_over_runner_tick: the Gymnasium "
+    "environment cpt/PlumeTracing-v0 (one env as gymnasium.make gives it; a sync vector of 8; one env step over "
+    "the runner's mean tick, measured in the same run), with the load (--only gym, ~20 s)."
 )
 
 
