@@ -57,26 +57,34 @@ def yaw_from_orientation(x: float, y: float, z: float, w: float) -> float | None
     """Yaw (rad) of a received orientation, or None if it is not a rotation: non-finite, or its norm
     (computed scaled by the largest component, so 1e200 components do not overflow) outside
     ``QUATERNION_NORM``. Every node and the in-process runner read orientations through this."""
-    q = (float(x), float(y), float(z), float(w))
-    if not all(math.isfinite(c) for c in q):
+    # written out, no generators: every tick of the runner and of the environment reads its yaw here
+    # (the same operations in the same order as a sum over (x, y, z, w): the same bits)
+    x, y, z, w = float(x), float(y), float(z), float(w)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(w)):
         return None
-    m = max(abs(c) for c in q)
+    m = max(abs(x), abs(y), abs(z), abs(w))
     if m == 0.0:
         return None
-    norm = m * math.sqrt(sum((c / m) ** 2 for c in q))
+    norm = m * math.sqrt((x / m) ** 2 + (y / m) ** 2 + (z / m) ** 2 + (w / m) ** 2)
     lo, hi = QUATERNION_NORM
     if not lo <= norm <= hi:
         return None
     if abs(norm - 1.0) > _UNIT_TOL:
-        q = tuple(c / norm for c in q)
-    return yaw_from_quaternion(*q)
+        x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    return yaw_from_quaternion(x, y, z, w)
 
 
 def sensing_over_wire(t: float, x: float, y: float, yaw: float, flow_u: float, flow_v: float,
                       concentration: float) -> Sensing:
-    """The Sensing a behavior node builds from messages carrying these values."""
-    return Sensing(t=from_ns(to_ns(t)), x=x, y=y, yaw=yaw_from_orientation(*quaternion_from_yaw(yaw)),
-                   flow_u=flow_u, flow_v=flow_v, concentration=concentration)
+    """The Sensing a behavior node builds from messages carrying these values.
+
+    Fills the frozen instance's dict directly, as ``cpt_sim.core.sensors.readings_from`` does: the
+    dataclass __init__ (one object.__setattr__ a field) cost more than the conversions; Sensing has
+    no __post_init__ to skip."""
+    s = object.__new__(Sensing)
+    s.__dict__.update(t=from_ns(to_ns(t)), x=x, y=y, yaw=yaw_from_orientation(*quaternion_from_yaw(yaw)),
+                      flow_u=flow_u, flow_v=flow_v, concentration=concentration)
+    return s
 
 
 def scan_over_wire(angle_min: float, angle_increment: float, ranges, range_max: float

@@ -88,6 +88,7 @@ def _vec_rate(mode: str, n_steps: int) -> float:
 def _parts_us(n: int) -> dict:
     """Where one step's time goes: the world side's advance (ten 0.01 s steps) and sense, the Sensing."""
     from cpt_gym.env import PlumeTracingEnv
+
     from cpt_mission.mission import PILOT, sensing
 
     env = PlumeTracingEnv()
