@@ -436,17 +436,46 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, fbuf, buf, sbuf):
         interp = k % adv_every == 0
         kick = (k + 1) % disp_every == 0
         kn = float(k + 1)
-        if not (interp or kick):
-            # a plain step (8 in 10 at the defaults): p += (u, v) dt with the stored velocities, a loop
-            # LLVM vectorises; the order-preserving removal runs only if a filament left the area. The
-            # same arithmetic in the same order as the general loop below, so the state is bit-identical.
-            inside = True
+        inside = True
+        if not kick:
+            # a step without a dispersion kick (9 in 10 at the defaults): p += (u, v) dt in place, with
+            # the stored velocities (a loop LLVM vectorises) or, at a re-interpolation, the new ones; the
+            # order-preserving removal runs only if a filament left the area. The same arithmetic in the
+            # same order as the general loop below, so the state is bit-identical.
+            if interp:
+                for i in range(n):
+                    u, v = bilerp_inside(G, gx0, gy0, idx_, idy_, F[0, i], F[1, i])
+                    x = F[0, i] + u * dt
+                    y = F[1, i] + v * dt
+                    F[0, i] = x
+                    F[1, i] = y
+                    F[3, i] = u
+                    F[4, i] = v
+                    inside &= (x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1)
+            else:
+                for i in range(n):
+                    x = F[0, i] + F[3, i] * dt
+                    y = F[1, i] + F[4, i] * dt
+                    F[0, i] = x
+                    F[1, i] = y
+                    inside &= (x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1)
+        elif not interp:
+            # a kick with the stored velocities: the same in place, two normals a filament in order
             for i in range(n):
+                age = kn - F[2, i]
+                if age >= disp_every:
+                    s = kick_full
+                else:
+                    s = sigma * math.sqrt(age * dt)
                 x = F[0, i] + F[3, i] * dt
                 y = F[1, i] + F[4, i] * dt
+                x += s * buf[idx]
+                y += s * buf[idx + 1]
+                idx += 2
                 F[0, i] = x
                 F[1, i] = y
                 inside &= (x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1)
+        if not (kick and interp):
             j = n
             if not inside:
                 j = 0
@@ -460,7 +489,7 @@ def run_steps(n_steps, P, IP, IS, FS, G, W, N, NM, F, fbuf, buf, sbuf):
                     else:
                         IS[S_REMOVED] += 1
                         FS[F_AGE_SUM] += (kn - F[2, i]) * dt
-        else:
+        else:  # the general loop: a kick at a re-interpolation (not at the default periods)
             j = 0
             for i in range(n):
                 if interp:
