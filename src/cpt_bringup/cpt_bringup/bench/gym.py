@@ -14,7 +14,9 @@ Keys:
 
 Detail keys: the raw environment (``env.unwrapped``), the async vector of 8 (8 processes on this
 machine's cores), the CPU-time rate of one env, the reset (spin-up) time, where a step's time goes
-(the world's ten 0.01 s steps, its sensing, the rest), and the machine's 1-minute load before and after.
+(the world side's advance — ten 0.01 s steps, the normals they draw included — and sense, the wire
+conversions), the live filaments, the cost of one of the world's normals (numpy's
+``Generator.standard_normal``), and the machine's 1-minute load before and after.
 """
 
 from __future__ import annotations
@@ -105,6 +107,16 @@ def _parts_us(n: int) -> dict:
     for _ in range(n):
         sensing(tick)
     out["sensing"] = (time.perf_counter() - t0) / n * 1e6
+    out["filaments"] = sim.world.n_filaments
+    # the world's normals (2 a filament a dispersion kick, one kick a tick): numpy's generator, the
+    # stream the plume is defined by, so an exact step cannot draw them any cheaper
+    rng, buf = np.random.default_rng(SEED), np.empty(1 << 16)
+    best = math.inf
+    for _ in range(REPS):
+        t0 = time.perf_counter()
+        rng.standard_normal(out=buf)
+        best = min(best, (time.perf_counter() - t0) / buf.size * 1e9)
+    out["normal_ns"] = best
     return out
 
 
@@ -142,6 +154,8 @@ def run(quick: bool = False) -> dict:
         "gym_world_advance_us": round(parts["advance"], 2),
         "gym_world_sense_us": round(parts["sense"], 2),
         "gym_sensing_us": round(parts["sensing"], 2),
+        "gym_filaments": parts["filaments"],
+        "gym_normal_ns": round(parts["normal_ns"], 2),
         "gym_reset_ms": round(reset_s * 1e3, 1),
         "gym_first_reset_s": round(first_reset, 3),
         "gym_steps": n,
