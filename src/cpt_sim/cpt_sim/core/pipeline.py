@@ -27,6 +27,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -90,9 +91,9 @@ class SimParams:
         return bool(self.obstacles.rocks or self.obstacles.kelp)
 
 
-@dataclass(frozen=True)
-class WorldTick:
-    """The world at control tick k, before the stack answers it.
+class WorldTick(NamedTuple):
+    """The world at control tick k, before the stack answers it (a NamedTuple, as VehicleState: one is
+    made every tick, and a frozen dataclass's __init__ cost three times as much).
 
     Attributes
     ----------
