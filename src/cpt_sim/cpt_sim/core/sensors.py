@@ -15,7 +15,7 @@ number of normals whatever the stds, so changing a sensor's noise never changes 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,9 +23,10 @@ from cpt_sim.core import kernels as kn
 from cpt_sim.core.params import SensorParams
 
 
-@dataclass(frozen=True)
-class Readings:
-    """Latest sensor samples at mission time ``t`` (s). Units: m, rad (ENU yaw), m/s; stamps in s."""
+class Readings(NamedTuple):
+    """Latest sensor samples at mission time ``t`` (s). Units: m, rad (ENU yaw), m/s; stamps in s.
+
+    A NamedTuple (as VehicleState): one is made every tick, straight from the kernel's slots."""
 
     t: float
     x: float
@@ -52,12 +53,9 @@ def fill_params(s: SensorParams, dt: float, P: np.ndarray, IP: np.ndarray) -> No
     IP[kn.IP_NAV_EVERY] = max(1, int(round(1.0 / (s.nav_rate * dt))))
 
 
-_FIELDS = tuple(f for f in Readings.__dataclass_fields__)
+_MAKE = Readings._make
 
 
 def readings_from(FS: np.ndarray) -> Readings:
-    """Readings from the kernel's slots (t, then the 11 readings). Fills the instance dict
-    directly: the frozen dataclass __init__ costs more than the 10 simulation steps it reports on."""
-    r = object.__new__(Readings)
-    r.__dict__.update(zip(_FIELDS, FS[kn.F_T: kn.F_RD + 11].tolist(), strict=True))
-    return r
+    """Readings from the kernel's slots (t, then the 11 readings), in the fields' order."""
+    return _MAKE(FS[kn.F_T: kn.F_RD + 11].tolist())
