@@ -3,9 +3,9 @@
 Keys:
 
 * ``gym_steps_per_s`` — env steps per wall second of one environment as ``gymnasium.make`` gives it
-  (its checker and order wrappers included), stepped inside an episode of the paper scenario with a
-  precomputed action sequence (the agent costs nothing); the best of 3 repetitions, the machine being
-  shared. One process, one core.
+  (its checker and order wrappers included), stepped inside episodes of the paper scenario with a
+  precomputed action sequence (the agent costs nothing); the best of 16 windows of 1000 steps, the
+  machine being shared. One process, one core.
 * ``gym_vec8_steps_per_s`` — env steps per wall second (8 × vector steps) of
   ``gymnasium.make_vec(..., num_envs=8, vectorization_mode="sync")``, autoreset included.
 * ``gym_step_over_runner_tick`` — one env step's wall time over the in-process runner's mean tick
@@ -54,17 +54,20 @@ def _runner_tick_us() -> float:
     return best
 
 
-def _step_rate(env, actions) -> tuple[float, float]:
-    """(best wall µs, best CPU µs) per step over REPS episodes' first len(actions) steps."""
+def _step_rate(env, actions, n: int, windows: int) -> tuple[float, float]:
+    """(best wall µs, best CPU µs) per step over ``windows`` windows of ``n`` steps, 8 windows an
+    episode (seed 1, ``actions`` in order: the same episodes every run): the machine is shared, so the
+    quietest window is the closest to the cost of a step."""
     wall = cpu = math.inf
-    for _ in range(REPS):
-        env.reset(seed=SEED)
-        step = env.step
+    step = env.step
+    for w in range(windows):
+        if w % 8 == 0:
+            env.reset(seed=SEED)
         t0, c0 = time.perf_counter(), time.process_time()
-        for a in actions:
+        for a in actions[(w % 8) * n: (w % 8 + 1) * n]:
             step(a)
-        wall = min(wall, (time.perf_counter() - t0) / len(actions) * 1e6)
-        cpu = min(cpu, (time.process_time() - c0) / len(actions) * 1e6)
+        wall = min(wall, (time.perf_counter() - t0) / n * 1e6)
+        cpu = min(cpu, (time.process_time() - c0) / n * 1e6)
     return wall, cpu
 
 
@@ -96,17 +99,17 @@ def _parts_us(n: int) -> dict:
     env = PlumeTracingEnv()
     env.reset(seed=SEED)
     sim = env.sim
-    out = {}
-    for name, call in (("advance", lambda: sim.advance(1.0, 2.0, PILOT)), ("sense", sim.sense)):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            call()
-        out[name] = (time.perf_counter() - t0) / n * 1e6
     tick = sim.sense()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        sensing(tick)
-    out["sensing"] = (time.perf_counter() - t0) / n * 1e6
+    out = {}
+    for name, call in (("advance", lambda: sim.advance(1.0, 2.0, PILOT)), ("sense", sim.sense),
+                       ("sensing", lambda: sensing(tick))):
+        best = math.inf
+        for _ in range(8):  # the quietest of 8 windows, as the steps
+            t0 = time.perf_counter()
+            for _ in range(n // 4):
+                call()
+            best = min(best, (time.perf_counter() - t0) / (n // 4) * 1e6)
+        out[name] = best
     out["filaments"] = sim.world.n_filaments
     # the world's normals (2 a filament a dispersion kick, one kick a tick): numpy's generator, the
     # stream the plume is defined by, so an exact step cannot draw them any cheaper
@@ -126,7 +129,7 @@ def run(quick: bool = False) -> dict:
     import cpt_gym  # noqa: F401  (registers cpt/PlumeTracing-v0)
 
     load_start = os.getloadavg()[0]
-    n = 2000 if quick else 8000
+    n, windows = (500, 4) if quick else (1000, 16)  # steps a window; 8 windows an episode (< T_max)
     env = gym.make("cpt/PlumeTracing-v0")
     t0 = time.perf_counter()
     env.reset(seed=SEED)  # the first also loads the numba cache
@@ -134,14 +137,14 @@ def run(quick: bool = False) -> dict:
     t0 = time.perf_counter()
     env.reset(seed=SEED + 1)
     reset_s = time.perf_counter() - t0
-    actions = _actions(n)
-    wrapped_us, wrapped_cpu_us = _step_rate(env, actions)
-    raw_us, _ = _step_rate(env.unwrapped, actions)
+    actions = _actions(8 * n)
+    wrapped_us, wrapped_cpu_us = _step_rate(env, actions, n, windows)
+    raw_us, _ = _step_rate(env.unwrapped, actions, n, windows)
     tick_us = _runner_tick_us()
     vec_steps = 200 if quick else 1000
     vec8 = _vec_rate("sync", vec_steps)
     vec8_async = _vec_rate("async", vec_steps)
-    parts = _parts_us(n // 4)
+    parts = _parts_us(n)
     return {
         "gym_steps_per_s": round(1e6 / wrapped_us),
         "gym_vec8_steps_per_s": round(vec8),
@@ -158,7 +161,7 @@ def run(quick: bool = False) -> dict:
         "gym_normal_ns": round(parts["normal_ns"], 2),
         "gym_reset_ms": round(reset_s * 1e3, 1),
         "gym_first_reset_s": round(first_reset, 3),
-        "gym_steps": n,
+        "gym_steps": n * windows,
         "gym_load_start": round(load_start, 2),
         "gym_load_end": round(os.getloadavg()[0], 2),
     }
