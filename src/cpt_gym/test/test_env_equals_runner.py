@@ -7,8 +7,10 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from cpt_gym.observation import Observer
 
 import cpt_gym  # noqa: F401  (registers cpt/PlumeTracing-v0)
+from cpt_mission import params as P
 from cpt_mission.mission import Mission
 from cpt_mission.scenario import load_scenario
 
@@ -45,11 +47,15 @@ def _env_episode(sets: list[str], seed: int, policy):
 
 
 def _compare(observations, truth, seen, m):
+    """Tick k: the env's observation is the runner's Sensing (and an Observer fed the runner's
+    Sensings builds it whole, time since the last detection included); the true poses are equal."""
     assert len(seen) >= len(observations)
+    observer = Observer(P.detection_params(m.scenario))
     for k, (obs, s) in enumerate(zip(observations, seen, strict=False)):
         assert obs["pose"].tolist() == [s.x, s.y, s.yaw], k
         assert obs["current"].tolist() == [s.flow_u, s.flow_v], k
         assert obs["concentration"].tolist() == [s.concentration], k
+        assert {key: v.tolist() for key, v in observer(s).items()} == {key: v.tolist() for key, v in obs.items()}, k
         assert (truth[k].x, truth[k].y) == (m.trace.x[k], m.trace.y[k]), k
 
 
@@ -68,6 +74,7 @@ def test_steering_to_the_source_terminates_on_arrival_at_the_runners_t_arrive():
     assert terminated and not truncated
     seen, m = _runner([], 4, actions)
     _compare(observations, truth, seen, m)
+    assert any(o["time_since_detection"][0] == 0.0 for o in observations[1:])  # it crossed the plume
     t_end = (len(observations) - 1) * 0.1
     assert info["mission"]["t_arrive_s"] == pytest.approx(t_end, abs=1e-9)
     assert m.result()["t_arrive_s"] == info["mission"]["t_arrive_s"]
