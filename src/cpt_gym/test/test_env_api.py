@@ -134,3 +134,13 @@ def test_step_before_reset_and_after_the_end_is_one_line():
     ends = [env.step(np.array([0.0, 1.0]))[3] for _ in range(10)]
     assert ends == [False] * 9 + [True]
     assert "call reset()" in _one_line_error(lambda: env.step(np.array([0.0, 1.0])))
+
+
+def test_the_environment_is_ros_free():
+    """gym.make and an episode's first steps load no rclpy: the environment runs where ROS is not installed."""
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym; e = gym.make('cpt_gym:cpt/PlumeTracing-v0', sets=['t_max=1']); "
+            "e.reset(seed=1); e.step([0.0, 1.0]); sys.exit('rclpy' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
