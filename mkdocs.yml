@@ -39,6 +39,7 @@ nav:
       - Experiments and sweeps: experiments.md
       - Strategies and plugins: strategies.md
       - Writing a plugin: plugins.md
+      - The Gymnasium environment: environment.md
       - Benchmarks: benchmarks.md
       - Troubleshooting: troubleshooting.md
   - Contributing:
