@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import gymnasium
 
-from cpt_gym.env import ENV_ID
+from cpt_gym.action import ENV_ID  # not cpt_gym.env: a policy layer (cpt_gym.policy) loads while cpt_mission builds its registry
 
 __all__ = ["ENV_ID"]
 

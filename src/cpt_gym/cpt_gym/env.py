@@ -14,7 +14,6 @@ Spaces, reward and termination: docs/environment.md (and :mod:`cpt_gym.observati
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -22,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from cpt_gym.action import ENV_ID, EnvInputError, action_space, command
 from cpt_gym.observation import Observer, observation_space
 from cpt_mission import params as P
 from cpt_mission.mission import PILOT, sensing
@@ -30,17 +30,9 @@ from cpt_sim.core.pipeline import SimMission
 
 __all__ = ["ENV_ID", "EnvInputError", "PlumeTracingEnv"]
 
-ENV_ID = "cpt/PlumeTracing-v0"
 #: what ``reset(options=...)`` accepts: the scenario (a built-in name or a YAML file) and ``--set``-style overrides
 OPTIONS = ("scenario", "sets")
 _SEED_MAX = 2**32 - 1  # SimParams.seed's bound
-
-
-class EnvInputError(ValueError):
-    """Bad input to the environment (an action, a seed, an option): one line saying what is allowed."""
-
-    def __init__(self, message: str):
-        super().__init__(f"{ENV_ID}: {message}")
 
 
 def _sets(value: Any, where: str) -> list[str]:
@@ -89,9 +81,7 @@ class PlumeTracingEnv(gym.Env):
 
     @staticmethod
     def _action_space(scenario: dict) -> spaces.Box:
-        """(heading rad ENU in [−π, π], speed m/s in [0, vehicle.max_speed])."""
-        vmax = P.world_params(scenario).vehicle.max_speed
-        return spaces.Box(np.array([-math.pi, 0.0]), np.array([math.pi, vmax]), dtype=np.float64)
+        return action_space(P.world_params(scenario).vehicle.max_speed)
 
     @property
     def sim(self) -> SimMission | None:
@@ -115,7 +105,7 @@ class PlumeTracingEnv(gym.Env):
     def step(self, action):
         if self._ended:
             raise EnvInputError("step() before reset() or after the episode ended; call reset()")
-        heading, speed = self._command(action)
+        heading, speed = command(action, self._low, self._high)
         sim = self._sim
         sim.advance(heading, speed, PILOT)
         tick = sim.sense()
@@ -126,22 +116,6 @@ class PlumeTracingEnv(gym.Env):
             self._ended = True
             return obs, -sim.period, terminated, truncated, {"mission": sim.result()}
         return obs, -sim.period, False, False, {}
-
-    def _command(self, action) -> tuple[float, float]:
-        """(heading, speed) of an action inside the action space, or one line saying what is wrong."""
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise EnvInputError(f"action {action!r:.80}: expected [heading rad, speed m/s]") from None
-        if a.shape != (2,):
-            raise EnvInputError(f"action of shape {a.shape}: expected shape (2,), [heading rad, speed m/s]")
-        h, v = a.tolist()
-        lo, hi = self._low, self._high
-        if lo[0] <= h <= hi[0] and lo[1] <= v <= hi[1]:
-            return h, v
-        raise EnvInputError(f"action [{h!r}, {v!r}] is outside the action space: heading {lo[0]:.4f} .. "
-                            f"{hi[0]:.4f} rad, speed {lo[1]:g} .. {hi[1]:g} m/s (NaN and inf are refused; "
-                            "gymnasium.wrappers.ClipAction clips a policy's output)")
 
     # -- an episode's scenario ------------------------------------------------------------------------
     def _episode(self, options: Mapping[str, Any] | None) -> dict:
