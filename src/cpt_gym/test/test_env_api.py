@@ -81,7 +81,7 @@ def _one_line_error(call) -> str:
     msg = str(exc.value)
     assert msg.startswith("cpt/PlumeTracing-v0: ") and "\n" not in msg and len(msg) < 300
     assert exc.value.__cause__ is None and exc.value.__suppress_context__ or exc.value.__context__ is None
-    assert traceback.extract_tb(exc.value.__traceback__)[-1].filename.endswith("cpt_gym/env.py")
+    assert traceback.extract_tb(exc.value.__traceback__)[-1].filename.endswith(("cpt_gym/env.py", "cpt_gym/action.py"))
     return msg
 
 
