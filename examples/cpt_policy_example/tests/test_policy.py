@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from cpt_policy_example.policy import LEG, SURGE, UpflowCast, upflow_cast
-
 from cpt_gym.action import EnvInputError
 from cpt_gym.policy import PolicyParams
+from cpt_policy_example.policy import LEG, SURGE, UpflowCast, upflow_cast
+
 from cpt_ros.types import Sensing
 
 

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import gymnasium
 
-from cpt_gym.action import ENV_ID  # not cpt_gym.env: a policy layer (cpt_gym.policy) loads while cpt_mission builds its registry
+# ENV_ID from cpt_gym.action, not cpt_gym.env: a policy layer (cpt_gym.policy) is imported while
+# cpt_mission builds its layer registry, before cpt_gym.env's imports of cpt_mission can run
+from cpt_gym.action import ENV_ID
 
 __all__ = ["ENV_ID"]
 
