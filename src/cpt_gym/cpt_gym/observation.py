@@ -4,7 +4,7 @@ The observation is a function of the tick's :class:`~cpt_ros.types.Sensing` (the
 they cross the ROS wire, exactly what every layer of the runner and of the node graph steps on) and
 of one piece of memory, the time of the last detection. :class:`Observer` holds that memory and is
 the only code that builds an observation: ``cpt/PlumeTracing-v0`` calls it on every tick, and a
-trained policy run as a layer (planned, docs/environment.md) would call the same object on the
+trained policy run as a layer (:mod:`cpt_gym.policy`, docs/environment.md) calls the same object on the
 Sensing its node receives, so the policy sees on the vehicle what it saw in training.
 
 Keys (frames REP-103 ENU: x east, y north, yaw counter-clockwise from +x; SI units):
