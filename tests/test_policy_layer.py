@@ -10,6 +10,7 @@ installs its example: into a folder of this test's own that only the processes s
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -142,3 +143,78 @@ def test_the_policy_layer_through_the_graph_equals_the_runner(site, ros_domain, 
     assert_same_mission(mission, launched, "upflow_cast")
     assert launched["t_arrive_s"] == mission["t_arrive_s"] and launched["min_distance_m"] == mission["min_distance_m"]
     assert "[cpt_upflow_cast]: upflow_cast ready (lockstep mode; inputs sensing)" in run_logs(run)
+
+
+def test_the_policy_layer_commands_a_vehicle_on_its_topics_and_hands_back_on_ctrl_c(site, ros_context, ros_domain,
+                                                                                   tmp_path):
+    """``cpt launch --no-sim`` (tests/test_vehicle.py's hand-back case, the policy's strategy): on a
+    vehicle's own topics the policy's node commands the vehicle with the policy's action (up-flow
+    against the current, then across it: no detection comes); Ctrl-C aborts, with a hold."""
+    import signal
+
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+    from rclpy import create_node
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from std_msgs.msg import Float64
+
+    from cpt_bringup import procs
+    from cpt_interfaces.msg import GuidanceCommand
+    from cpt_ros.waits import DEADLINE_S, wait_until
+
+    remaps = ["/nav/odom:=/auv/odom", "/sensors/current:=/auv/current", "/sensors/fluorometer:=/auv/fluorometer"]
+    launcher = subprocess.Popen(
+        [*CPT, "launch", "--no-sim", "--json", "--domain", str(ros_domain), "--run-dir", str(tmp_path / "run"),
+         "--timeout", "60", *[a for r in remaps for a in ("--remap", r)], "--set", "strategy=upflow_cast",
+         "--set", "sensors.fluorometer.msg_type=std_msgs/Float64", "--set", "sensors.nav.msg_type=nav_msgs/Odometry"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_with_path(procs.ros_env(ros_domain), site))
+    try:
+        node = create_node("policy_vehicle", context=ros_context)
+        ex = SingleThreadedExecutor(context=ros_context)
+        ex.add_node(node)
+        odom = node.create_publisher(Odometry, "/auv/odom", qos_profile_sensor_data)
+        cur = node.create_publisher(TwistStamped, "/auv/current", qos_profile_sensor_data)
+        fl = node.create_publisher(Float64, "/auv/fluorometer", qos_profile_sensor_data)
+        guidance: list[GuidanceCommand] = []
+        guidance_sub = node.create_subscription(GuidanceCommand, "/cpt/guidance", guidance.append,
+                                                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+
+        def drive():  # the vehicle's streams, at 10 Hz of wall time at most
+            stamp = node.get_clock().now().to_msg()
+            o = Odometry()
+            o.header.stamp, o.header.frame_id = stamp, "map"
+            o.pose.pose.position.x, o.pose.pose.position.y = 50.0, 0.0
+            o.pose.pose.orientation.w = 1.0
+            odom.publish(o)
+            c = TwistStamped()
+            c.header.stamp = stamp
+            c.twist.linear.x = 2.0
+            cur.publish(c)
+            fl.publish(Float64(data=-0.02))
+            ex.spin_once(timeout_sec=0.1)
+
+        def stderr() -> str:
+            return launcher.stderr.read() if launcher.poll() is not None else ""
+
+        # the policy's node, the other layers, the arbiter and the launcher read odometry
+        wait_until(lambda: odom.get_subscription_count() >= 4 and guidance_sub.get_publisher_count() >= 1,
+                   "the graph up", lambda: ex.spin_once(timeout_sec=0.1), procs=[launcher], detail=stderr)
+        ours = lambda: [g for g in guidance if g.behavior == "upflow_cast"]  # noqa: E731
+        wait_until(lambda: any(abs(g.heading) == pytest.approx(math.pi / 2) for g in ours()),
+                   "the policy surging up-flow, then casting across", drive, procs=[launcher],
+                   detail=lambda: [(g.behavior, g.heading) for g in guidance[-5:]])
+        commanded = ours()
+        assert all(g.speed == 2.0 for g in commanded)
+        assert abs(commanded[0].heading) == pytest.approx(math.pi)  # up-flow, against the +x current
+        launcher.send_signal(signal.SIGINT)
+        wait_until(lambda: launcher.poll() is not None, "the launcher's exit after Ctrl-C", drive)
+        out, err = launcher.communicate(timeout=DEADLINE_S)
+    finally:
+        if launcher.poll() is None:
+            procs.stop(launcher)
+    assert launcher.returncode == 0, err[-2000:]
+    result = json.loads(out)
+    assert result["mission_state"] == "aborted" and result["aborted"] == "interrupted (Ctrl-C)", result
+    assert guidance[-1].behavior == "hold" and guidance[-1].speed == 0.0
+    assert "Traceback" not in err
