@@ -102,6 +102,17 @@ def test_the_examples_own_tests_pass_installed(site):
     assert " passed" in done.stdout
 
 
+def test_cpt_montecarlo_and_benchmark_run_the_policy(site, tmp_path):
+    env = _with_path(os.environ, site)
+    short = ["--set", "t_max=150", "--workers", "1", "--seed", "3"]
+    mc = _cpt(["montecarlo", "--runs", "2", "--set", "strategy=upflow_cast", *short, "--out", str(tmp_path / "mc"),
+               "--json"], env)
+    assert mc["runs"] == 2 and mc["active_share"] == {"upflow_cast": 1.0}, mc
+    bm = _cpt(["benchmark", "--strategies", "paper,upflow_cast", "--runs", "1", *short, "--out", str(tmp_path / "bm"),
+               "--json"], env)
+    assert [c["strategy"] for c in bm["cells"]] == ["paper", "upflow_cast"]
+
+
 def test_the_policy_in_the_env_equals_the_policy_layer_in_the_runner_tick_for_tick(site):
     """Until the environment's episode ends (the arrival), the layer's policy gets the environment's
     observation at every tick, answers the same action, the layer drives (nothing above it bids) and
