@@ -187,3 +187,28 @@ def spawn(ros_domain):
     yield _spawn
     for p in children:
         procs.stop(p, deadlines=(2.0, 2.0))
+
+
+@pytest.fixture(scope="session")
+def install_example(tmp_path_factory):
+    """Install an ``examples/`` package with ``pip install --target`` into a folder of its own (returned),
+    seen only by the processes given it on PYTHONPATH: the venv, and the tests running beside, keep
+    cpt's own registry. Once per example and test session."""
+    import shutil
+    import sys
+
+    sites: dict[Path, Path] = {}
+
+    def _install(example: Path) -> Path:
+        if example not in sites:
+            src = tmp_path_factory.mktemp(f"{example.name}-src") / example.name
+            shutil.copytree(example, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+            target = tmp_path_factory.mktemp(f"{example.name}-site")
+            done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
+                                   "--no-deps", "--no-build-isolation", "--target", str(target), str(src)],
+                                  capture_output=True, text=True, timeout=300)
+            assert done.returncode == 0, done.stderr[-2000:]
+            sites[example] = target
+        return sites[example]
+
+    return _install

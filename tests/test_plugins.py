@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -32,15 +31,9 @@ def _with_path(env: dict, folder: Path) -> dict:
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
+def site(install_example) -> Path:
     """A folder holding the installed example (its package and its dist-info with the entry points)."""
-    src = tmp_path_factory.mktemp("zigzag-src") / "cpt_zigzag"
-    shutil.copytree(EXAMPLE, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
-    target = tmp_path_factory.mktemp("zigzag-site")
-    done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                           "--no-deps", "--no-build-isolation", "--target", str(target), str(src)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
+    target = install_example(EXAMPLE)
     assert list(target.glob("cpt_zigzag-*.dist-info/entry_points.txt"))
     return target
 

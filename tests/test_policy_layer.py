@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -77,15 +76,9 @@ def _with_path(env: dict, folder: Path) -> dict:
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
+def site(install_example) -> Path:
     """A folder holding the installed example (its package and its dist-info with the entry points)."""
-    src = tmp_path_factory.mktemp("policy-src") / "cpt_policy_example"
-    shutil.copytree(EXAMPLE, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
-    target = tmp_path_factory.mktemp("policy-site")
-    done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                           "--no-deps", "--no-build-isolation", "--target", str(target), str(src)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
+    target = install_example(EXAMPLE)
     return target
 
 
