@@ -59,7 +59,10 @@ class Injector:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.tick = None
-        self.node.create_subscription(Clock, "/clock", self._on_clock, QOS)
+        # depth 1: the newest tick, never a backlog of old ones read one per spin (a lockstep simulator
+        # runs ~45x real time, so a 100-deep queue put the injector's stamps up to 10 s of sim time behind)
+        self.node.create_subscription(Clock, "/clock", self._on_clock,
+                                      QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.diag = DiagnosticsLog()
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diag, QOS)
         pub = self.node.create_publisher
@@ -171,4 +174,8 @@ def test_a_lockstep_mission_under_injection_equals_the_runner(flood, ros_context
     fp = inj.diag.of("cpt_find_plume")
     if flood:
         assert int(fp.get("rejected sensors/fluorometer: non-finite concentration", 0)) > 0, fp
-    assert not any("backwards" in key for key in fp), fp  # the real stream was never rejected
+    # Not asserted: that find_plume counted no "stamp went backwards". Every stamp above is relative to the
+    # injector's newest /clock, which a starved injector holds seconds of sim time after the simulator has
+    # moved on (t + 5 s then arrives behind the node's tick: 4 such counts in a run at load 12); the real
+    # stream is checked by the mission's equality with the runner above, and a lockstep tick is adopted
+    # only when all three inputs share a stamp with usable values, which no injected set has.
