@@ -21,6 +21,7 @@ from cpt_ros import codec
 
 from .errors import BagError
 from .reader import BagMessage, BagReader
+from .schema import header_stamp_ns
 from .writer import SCENARIO_METADATA
 
 __all__ = ["OfflineResult", "declare_offline", "scenario_of", "LCDP_TOPIC", "DECLARED_TOPIC"]
@@ -110,17 +111,19 @@ class _Series:
 Handler = Callable[[BagMessage, Any], None]
 
 
-def _read(reader: BagReader, handlers: dict[str, Handler], progress=None) -> None:
+def _read(reader: BagReader, handlers: dict[str, Handler], progress=None, raw: tuple[str, ...] = ()) -> None:
     """One streamed pass over the bag that decodes only the handled topics it has, so a bag of any
     size (camera images and all) is read in constant memory and once, not once per topic.
 
+    ``raw``: handled topics passed undecoded (message None; ``BagReader.deserialized``).
     ``progress(done, total)``: called every 500 decoded messages and at the end (for an ETA)."""
     topics = [t for t in handlers if t in reader.topics]
     if not topics:
         return
     total = sum(reader.topics[t].count for t in topics)
     done = 0
-    for bm, m in reader.deserialized(topics):
+    undecoded = [t for t in topics if t in raw]
+    for bm, m in reader.deserialized([t for t in topics if t not in raw], raw=undecoded):
         handlers[bm.topic](bm, m)
         done += 1
         if progress is not None and (done % 500 == 0 or done == total):
@@ -133,13 +136,13 @@ def _current_series(reader: BagReader) -> _Series:
     return _Series(samples)
 
 
-def _lcdps_recorded(reader: BagReader, handlers: dict[str, Handler]):
+def _lcdps_recorded(reader: BagReader, handlers: dict[str, Handler], undecoded: tuple[str, ...] = ()):
     """(declaration time, Lcdp) from /cpt/lcdp, as cpt_declare_source_node applies them.
 
     The message's ``flow``, ``emitted`` (the tick Maintain-Plume emitted it; 0 → T_last) and
     ``first_detection`` (T_first; 0 → unknown) are used when present; a bag of an older Lcdp without them gets the flow from /sensors/current at T_last
     and the time of receipt (log_time) — from a second pass, made only for such a bag.
-    ``handlers``: other topics to read in the same pass.
+    ``handlers``: other topics to read in the same pass (``undecoded``: those of them passed as bytes).
     """
 
     raw = []  # (emitted ns, Lcdp, an older definition without flow/emitted?)
@@ -150,7 +153,7 @@ def _lcdps_recorded(reader: BagReader, handlers: dict[str, Handler]):
         emitted_ns, lcdp = codec.lcdp_from_msg(m, receipt_ns=bm.log_time if old else None)
         raw.append((emitted_ns, lcdp, old))
 
-    _read(reader, {LCDP_TOPIC: on_lcdp, **handlers})
+    _read(reader, {LCDP_TOPIC: on_lcdp, **handlers}, raw=undecoded)
     current = _current_series(reader) if any(old for _, _, old in raw) else None
     out = []
     for emitted_ns, lcdp, old in raw:
@@ -238,12 +241,21 @@ def declare_offline(path: str | Path, sets: list[str] | None = None, from_sensor
                            + (f" it can read: the bag is damaged ({damage}; cpt bag info names them)" if damage
                               else " (record it, or use --from-sensors)"))
         first: list[float] = []  # the earliest /nav/odom stamp, read in the same pass
+        # from the stamp's bytes when the type starts with a Header: no odometry message is decoded
+        raw = (ODOM_TOPIC,) if ODOM_TOPIC in reader.topics and reader.stamped(ODOM_TOPIC) else ()
 
-        def on_odom(_, m) -> None:
-            t = _stamp(m)
+        def on_odom(bm: BagMessage, m) -> None:
+            if m is None:
+                ns = header_stamp_ns(bm.data)
+                if ns is None:
+                    raise BagError(f"topic {bm.topic}: message at log time {bm.log_time / 1e9:.3f} s cannot be "
+                                   f"decoded as {bm.type} (no header stamp in its {len(bm.data)} bytes)")
+                t = ns / 1e9
+            else:
+                t = _stamp(m)
             first[:] = [min(first[0], t)] if first else [t]
 
-        lcdps = _lcdps_recorded(reader, {**last_declared, ODOM_TOPIC: on_odom})
+        lcdps = _lcdps_recorded(reader, {**last_declared, ODOM_TOPIC: on_odom}, raw)
         t_start = first[0] if first else None
     if t_start is None and reader.message_count:
         t_start = reader.start_time / 1e9  # no navigation recorded: the bag's first message

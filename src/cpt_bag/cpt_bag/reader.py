@@ -59,6 +59,7 @@ from mcap_ros2.decoder import DecoderFactory
 from cpt_mission.files import NotAFile, open_regular
 
 from . import qos as qos_mod
+from . import schema
 from .errors import BagError
 
 __all__ = ["BagMessage", "BagReader", "Gap", "Limits", "Recovery", "Statistics", "TopicInfo", "MAGIC"]
@@ -885,6 +886,15 @@ class BagReader:
         for ch, m in self._records(names):
             yield BagMessage(ch.topic, types[ch.topic], m.log_time, m.publish_time, m.data, m.sequence)
 
+    def stamped(self, topic: str) -> bool:
+        """Whether the topic's type starts with a std_msgs/Header (its recorded definition, else the
+        installed class): then ``header_stamp_ns`` reads a message's stamp from its bytes."""
+        info = self.topics[topic]
+        if info.definition:
+            return schema.has_header(info.definition)
+        fields = list(getattr(self.message_class(topic), "_fields_and_field_types", {}).items())
+        return bool(fields) and fields[0] == ("header", "std_msgs/Header")
+
     def message_class(self, topic: str):
         """The installed rclpy class of a topic's type; BagError naming the topic if not installed."""
         info = self.topics[topic]
@@ -938,12 +948,19 @@ class BagReader:
             self.notes.append(note)
         return dec
 
-    def deserialized(self, topics: Iterable[str] | None = None) -> Iterator[tuple[BagMessage, Any]]:
-        """(BagMessage, message) in log_time order, as a generator; only ``topics`` are decoded."""
-        names = self.require_topics(topics)
-        decoders = {t: (self.topics[t].type, self.decoder(t)) for t in names}
+    def deserialized(self, topics: Iterable[str] | None = None,
+                     raw: Iterable[str] = ()) -> Iterator[tuple[BagMessage, Any]]:
+        """(BagMessage, message) in log_time order, as a generator; only ``topics`` are decoded. The
+        ``raw`` topics are read in the same pass but not decoded (message None): for a caller that
+        needs only what the bytes say cheaply (``header_stamp_ns``)."""
+        undecoded = set(self.require_topics(raw))
+        names = self.require_topics([*(topics if topics is not None else self.topics), *undecoded])
+        decoders = {t: (self.topics[t].type, None if t in undecoded else self.decoder(t)) for t in names}
         for ch, m in self._records(names):
             typ, decode = decoders[ch.topic]
+            if decode is None:
+                yield BagMessage(ch.topic, typ, m.log_time, m.publish_time, m.data, m.sequence), None
+                continue
             try:
                 msg = decode(m.data)
             except Exception as exc:  # noqa: BLE001 - a corrupt record: name it, don't traceback

@@ -14,12 +14,13 @@ import functools
 import json
 import os
 import re
+import struct
 import sys
 from pathlib import Path
 
 from .errors import BagError
 
-__all__ = ["DELIMITER", "definition", "has_header", "normalize_type", "prefixes", "type_hash"]
+__all__ = ["DELIMITER", "definition", "has_header", "header_stamp_ns", "normalize_type", "prefixes", "type_hash"]
 
 DELIMITER = "=" * 80 + "\n"
 
@@ -133,3 +134,18 @@ def has_header(definition_text: str) -> bool:
         typ = line.split()[0]
         return typ in ("std_msgs/Header", "std_msgs/msg/Header", "Header")
     return False
+
+
+#: CDR encapsulation (bytes 0..1: 00 01 little-endian, 00 00 big-endian) -> the stamp's sec, nanosec
+_STAMP = {b"\x00\x01": struct.Struct("<iI"), b"\x00\x00": struct.Struct(">iI")}
+
+
+def header_stamp_ns(data: bytes) -> int | None:
+    """The header stamp (ns) of a CDR message of a type whose first field is a std_msgs/Header
+    (``has_header``), read from bytes 4..12 without deserialising the message (a whole Odometry costs
+    ~100x as much); None when the bytes cannot hold one (too short, not plain CDR, nanosec >= 1 s)."""
+    st = _STAMP.get(bytes(data[:2])) if len(data) >= 12 else None
+    if st is None:
+        return None
+    sec, nsec = st.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nsec if nsec < 1_000_000_000 else None

@@ -7,7 +7,6 @@ wall time while nothing arrives) bounds that loss to ≤ ``chunk_interval`` of m
 
 from __future__ import annotations
 
-import struct
 import time
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,6 @@ __all__ = ["BagWriter", "SCENARIO_METADATA"]
 SCENARIO_METADATA = "cpt_scenario"
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE,
                 "": CompressionType.NONE}
-_STAMP = struct.Struct("<iI")
 
 
 def _library() -> str:
@@ -108,10 +106,9 @@ class BagWriter:
             raise BagError(f"topic {topic!r} was not added to the bag") from None
         if publish_time is None:
             publish_time = log_time
-            if stamped and len(data) >= 12:
-                sec, nsec = _STAMP.unpack_from(data, 4)
-                if sec >= 0:
-                    publish_time = sec * 1_000_000_000 + nsec
+            ns = schema.header_stamp_ns(data) if stamped else None
+            if ns is not None and ns >= 0:
+                publish_time = ns
         self._mcap.add_message(cid, log_time=int(log_time), data=data, publish_time=int(publish_time),
                                sequence=sequence)
         self.message_count += 1
