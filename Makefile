@@ -38,8 +38,10 @@ run: setup
 
 # The ROS-free tier: every test not marked `graph` (conftest.py marks a test that uses a ROS fixture;
 # there a ROS context is an error), in a few minutes; `make test` is the whole suite (CI runs it).
+# --dist worksteal: a worker that runs dry takes half the other's queue, so both stay busy to the end
+# (xdist's default load scheduling left one idle for the last 1-2 minutes: 6:00 -> 4:15..4:55).
 check: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 -m "not graph" $(PYTEST_ARGS) tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --dist worksteal --durations=15 -m "not graph" $(PYTEST_ARGS) tests src
 
 # Both cores: each graph module on one pytest-xdist worker (conftest.py groups it), two modules side by
 # side on domains of their own; longest first by tests/durations.json (conftest.py), the short tests
