@@ -33,7 +33,8 @@ def _cpt(args, ros_domain, timeout=240, **kw):
 def test_launch_equals_in_process_mission_for_the_same_seed(seed, method, mode, ros_domain, tmp_path):
     """Lockstep makes the graph deterministic: outcome and declared point match to 1e-9 m (refined:
     its contact-duration test sees T_first through the Lcdp message exactly as in-process), composed
-    (the default) and with every node its own process (--isolated)."""
+    (the default: one process, the events executor) and with every node its own process (--isolated).
+    Two composed processes on the Python executor: test_graph_layers' obstacles run."""
     sets = ["--set", f"declare.method={method}"]
     mission = _cpt(["mission", "--seed", str(seed), "--json", *sets], ros_domain)
     assert mission.returncode == 0, mission.stderr
@@ -53,6 +54,12 @@ def test_launch_equals_in_process_mission_for_the_same_seed(seed, method, mode, 
     nodes = {"sim", "find_plume", "maintain_plume", "reacquire_plume", "declare_source", "arbiter"}
     processes = {p.stem for p in (run / "logs").glob("*.log")}
     assert processes >= nodes if mode == "isolated" else (processes == {"composed", "viz"} and not nodes & processes)
+    if mode == "composed":  # the default: every node of the mission in one process on the C++ events executor
+        logs = (run / "logs" / "composed.log").read_text()
+        for name in ("cpt_sim", "cpt_find_plume", "cpt_maintain_plume", "cpt_arbiter", "cpt_declare_source"):
+            assert f"[{name}]" in logs, name
+        assert "Traceback" not in logs and "Traceback" not in launched.stderr
+        assert json.loads((run / "exit_codes.json").read_text())["composed"] == 0  # stopped cleanly by SIGINT
     pids = json.loads((run / "pids.json").read_text())
     for pid in pids.values():  # torn down: no process left behind
         with pytest.raises(ProcessLookupError):
@@ -62,44 +69,6 @@ def test_launch_equals_in_process_mission_for_the_same_seed(seed, method, mode, 
     assert stopped[0] == "viz" and stopped[-1] == ("sim" if mode == "isolated" else "composed"), stopped
     if mode == "isolated":
         assert stopped.index("arbiter") < stopped.index("declare_source") < stopped.index("find_plume"), stopped
-
-
-@pytest.mark.parametrize("seed, extra, processes, executor", [
-    (2, [], 1, "events"),
-    # rocks, kelp, sonar and Avoid-Obstacle; two composed processes on rclpy's Python executor
-    (3, ["--scenario", "obstacles"], 2, "single"),
-])
-def test_composed_launch_equals_in_process_mission(seed, extra, processes, executor, ros_domain, tmp_path):
-    """Composed (the default): the same nodes in one (or two) processes on one executor give the runner's result."""
-    args = ["--seed", str(seed), "--json", *extra]
-    mission = _cpt(["mission", *args], ros_domain)
-    assert mission.returncode == 0, mission.stderr
-    run = tmp_path / "run"
-    launched = _cpt(["launch", *args, "--processes", str(processes), "--executor", executor,
-                     "--run-dir", str(run), "--timeout", "200"], ros_domain)
-    assert launched.returncode == 0, launched.stderr[-2000:]
-    assert "Traceback" not in launched.stderr
-    a, b = json.loads(mission.stdout), json.loads(launched.stdout)
-    assert a["outcome"] == b["outcome"]
-    assert (a["declared"] is None) == (b["declared"] is None)
-    if a["declared"] is not None:
-        assert math.dist(a["declared"], b["declared"]) <= 1e-9
-    for key in ("t_declare_s", "t_d_s", "t_mission_s", "lcdp_count", "collisions", "seed"):
-        assert a.get(key) == b.get(key), key
-    pids = json.loads((run / "pids.json").read_text())
-    composed = sorted(k for k in pids if k.startswith("composed"))
-    assert len(composed) == processes and "sim" not in pids and "arbiter" not in pids  # the nodes share processes
-    logs = "".join((run / "logs" / f"{k}.log").read_text() for k in composed)
-    for name in ("cpt_sim", "cpt_find_plume", "cpt_maintain_plume", "cpt_arbiter", "cpt_declare_source"):
-        assert f"[{name}]" in logs, name  # every node of the mission logged from a composed process
-    if extra:
-        assert "[cpt_avoid_obstacle]" in logs
-    assert "Traceback" not in logs
-    codes = json.loads((run / "exit_codes.json").read_text())
-    assert all(codes[k] == 0 for k in composed), codes  # stopped cleanly by the launcher's SIGINT
-    for pid in pids.values():
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
 
 
 def test_killing_find_plume_mid_mission_is_masked_and_reported(ros_domain, tmp_path):

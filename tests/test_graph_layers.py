@@ -39,11 +39,13 @@ def _assert_same_mission(a: dict, b: dict) -> None:
         assert a[key] == b[key], (key, a[key], b[key])
 
 
-def _mission_and_launch(args: list[str], run_dir, domain: int, record=None) -> tuple[dict, dict]:
+def _mission_and_launch(args: list[str], run_dir, domain: int, record=None, launch=()) -> tuple[dict, dict]:
+    """``launch``: options of the launch only (how the nodes are run)."""
     mission = _cpt(["mission", *args, "--json"])
     assert mission.returncode == 0, mission.stderr[-2000:]
     extra = ["--record", str(record)] if record else []
-    launched = _cpt(["launch", *args, "--json", "--run-dir", str(run_dir), "--timeout", "150", *extra], domain=domain)
+    launched = _cpt(["launch", *args, "--json", "--run-dir", str(run_dir), "--timeout", "150", *extra, *launch],
+                    domain=domain)
     assert launched.returncode == 0, launched.stderr[-2000:]
     assert "Traceback" not in launched.stderr
     return json.loads(mission.stdout), json.loads(launched.stdout)
@@ -52,21 +54,30 @@ def _mission_and_launch(args: list[str], run_dir, domain: int, record=None) -> t
 # -- Avoid-Obstacle -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def obstacles_run(tmp_path_factory, new_domain):
-    """The obstacles scenario, seed 3 (a short mission through the rocks), recorded."""
+    """The obstacles scenario, seed 3 (a short mission through the rocks), recorded, its nodes split
+    over two composed processes on rclpy's Python executor (the default is one, on the events executor:
+    test_graph)."""
     d = tmp_path_factory.mktemp("obstacles")
     a, b = _mission_and_launch(["--scenario", "obstacles", "--seed", "3"], d / "run", new_domain(),
-                              record=d / "run.mcap")
+                              record=d / "run.mcap", launch=["--processes", "2", "--executor", "single"])
     return a, b, d
 
 
 def test_obstacles_scenario_through_the_graph_equals_the_runner(obstacles_run):
     a, b, d = obstacles_run
     _assert_same_mission(a, b)
-    logs = run_logs(d / "run")  # composed: every node's lines in one process's log
-    assert "[cpt_avoid_obstacle]" in logs and "[cpt_plume_map]" not in logs
+    logs = run_logs(d / "run")  # composed: every node's lines in its process's log
+    assert "[cpt_avoid_obstacle]" in logs and "[cpt_plume_map]" not in logs and "Traceback" not in logs
+    for name in ("cpt_sim", "cpt_find_plume", "cpt_maintain_plume", "cpt_arbiter", "cpt_declare_source"):
+        assert f"[{name}]" in logs, name  # every node of the mission logged from a composed process
     params = (d / "run" / "params" / "arbiter.yaml").read_text()
     assert "avoid_obstacle" in params  # the arbiter's input list is P.behaviors_for's
-    for pid in json.loads((d / "run" / "pids.json").read_text()).values():
+    pids = json.loads((d / "run" / "pids.json").read_text())
+    composed = sorted(k for k in pids if k.startswith("composed"))
+    assert len(composed) == 2 and "sim" not in pids and "arbiter" not in pids  # the nodes share two processes
+    codes = json.loads((d / "run" / "exit_codes.json").read_text())
+    assert all(codes[k] == 0 for k in composed), codes  # stopped cleanly by the launcher's SIGINT
+    for pid in pids.values():
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
 
