@@ -196,10 +196,12 @@ def test_sweep_survives_a_sigkilled_worker_and_equals_the_local_run(reference, c
             if line["event"] != "progress":
                 continue
             if killed is None:
-                # after the first task, kill a worker that is running a task right now
-                busy = [a for a, tasks in c.processing().items() if tasks]
-                addr = line["worker"] if line["worker"] in busy else (busy or [line["worker"]])[0]
-                lost = c.processing()[addr]
+                # after the first task, kill a worker while it runs one: wait until one does (when the first
+                # progress line is read, a loaded machine's scheduler may be between two tasks: none assigned)
+                busy = wait_until(lambda: {a: t for a, t in c.processing().items() if t}, "a worker running a task",
+                                  lambda: time.sleep(0.01), deadline_s=60, procs=[p])
+                addr = line["worker"] if line["worker"] in busy else next(iter(busy))
+                lost = busy[addr]
                 killed = by_addr[addr]
                 hosts = listening_hosts([cluster["scheduler"].pid, *(w.pid for w in cluster["procs"].values())])
                 cluster["procs"][killed].send_signal(signal.SIGKILL)
