@@ -7,6 +7,9 @@ PKGS   := cpt_ros cpt_sim cpt_behaviors cpt_declare cpt_peers cpt_vision cpt_viz
 MSGS   := $(wildcard src/cpt_interfaces/msg/*.msg)
 # tf2_msgs/TFMessage, built only where tf2_msgs is missing (scripts/build_interfaces.sh)
 TF2    := vendor/tf2_msgs/CMakeLists.txt vendor/tf2_msgs/package.xml vendor/tf2_msgs/msg/TFMessage.msg
+# pytest-xdist workers of make check / make test: 3 on these 2 cores, since a quarter of a test's time is
+# spent waiting (on DDS, a child process, a condition), not computing: make test 12:07 -> 10:36 idle
+WORKERS ?= 3
 # A ROS domain of its own per `make test` run (PID-derived), and discovery on this host only.
 TEST_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(( $$$$ % 90 + 110 ))
 
@@ -41,14 +44,14 @@ run: setup
 # --dist worksteal: a worker that runs dry takes half the other's queue, so both stay busy to the end
 # (xdist's default load scheduling left one idle for the last 1-2 minutes: 6:00 -> 4:15..4:55).
 check: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --dist worksteal --durations=15 -m "not graph" $(PYTEST_ARGS) tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal --durations=15 -m "not graph" $(PYTEST_ARGS) tests src
 
-# Both cores: each graph module on one pytest-xdist worker (conftest.py groups it), two modules side by
-# side on domains of their own; longest first by tests/durations.json (conftest.py), the short tests
+# $(WORKERS) pytest-xdist workers: each graph module on one worker (conftest.py groups it), as many modules
+# side by side on domains of their own; longest first by tests/durations.json (conftest.py), the short tests
 # fill in; --no-loadscope-reorder: xdist would otherwise reorder the modules by how many tests they
 # hold. PYTEST_ARGS: more pytest options (--write-durations refreshes that file).
 test: setup
-	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --durations=15 --dist loadgroup --no-loadscope-reorder $(PYTEST_ARGS) tests src
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n $(WORKERS) --durations=15 --dist loadgroup --no-loadscope-reorder $(PYTEST_ARGS) tests src
 
 bench: setup
 	$(BIN)/cpt bench
