@@ -208,3 +208,10 @@ def test_the_mission_json_measures_why_a_search_went_as_it_did(paper):
     assert (r["t_arrive_s"] is None) == (arrived is None)
     wide = run_mission(load_scenario("paper", ["mission.arrival_radius=10"]), 1)
     assert wide["t_arrive_s"] == pytest.approx(r["t_within_s"])
+
+
+def test_the_mission_line_names_scenario_strategy_and_declaration_method(capsys):
+    """A user comparing strategies reads which one flew from the first line of `cpt mission`."""
+    assert cpt_main(["mission", "--seed", "3", "--set", "strategy=infotaxis"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("mission seed 3 (paper, strategy infotaxis, declare infotaxis): "), first

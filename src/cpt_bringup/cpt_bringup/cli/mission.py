@@ -39,7 +39,8 @@ def run(args) -> int:
         print(json.dumps({k: result[k] for k in keys} | {k: v for k, v in result.items() if k not in keys}))
         return 0
     d = result["declared"]
-    print(f"mission seed {result['seed']} ({scenario['name']}, declare {result['method']}): {result['outcome']}")
+    print(f"mission seed {result['seed']} ({scenario['name']}, strategy {result['strategy']}, "
+          f"declare {result['method']}): {result['outcome']}")
     if d:
         print(f"  declared ({d[0]:.2f}, {d[1]:.2f}) m at t = {result['t_declare_s']:.1f} s, "
               f"error {result['error_m']:.2f} m (true source {tuple(scenario['source'])})")

@@ -50,7 +50,8 @@ def _finish(args, out: Path, plan, rows: list[dict], wall: float, workers: int |
     summary = mc.summarise(results, wall)
     summary.update({"scenario": scenario["name"], "seed": args.seed, "workers": workers, "executor": executor,
                     "declare_method": scenario["declare"]["method"], "interrupted": interrupted})
-    title = f"scenario {scenario['name']}, declare {scenario['declare']['method']}, seed {args.seed}"
+    title = (f"scenario {scenario['name']}, strategy {scenario.get('strategy', 'paper')}, "
+             f"declare {scenario['declare']['method']}, seed {args.seed}")
     table = mc.table_one(summary, title)
     try:
         files = mc.write_outputs(out, scenario, results, summary, table)
