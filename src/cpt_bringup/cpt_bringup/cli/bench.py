@@ -23,9 +23,9 @@ DESCRIPTION = (
     "update over the ticks of a recorded mission (paper scenario with the map, seed 1), beside the runner's "
     "median tick without the map (montecarlo_mission_tick_us) and their ratio; montecarlo_missions_per_s: "
     "missions per wall second of cpt montecarlo (Dask, 2 workers, the first 300 missions of --seed 2026, "
-    "cluster start-up included) on the paper scenario; montecarlo_best_missions_per_s: the same (200 missions) "
+    "cluster start-up included) on the paper scenario; montecarlo_best_missions_per_s: the same (100 missions) "
     "for declare.method=refined with the plume map, the best-scoring configuration. --only montecarlo runs "
-    "these (~1.5 min idle). gym_steps_per_s, gym_vec8_steps_per_s, gym_step_over_runner_tick: the Gymnasium "
+    "these (~6 min idle). gym_steps_per_s, gym_vec8_steps_per_s, gym_step_over_runner_tick: the Gymnasium "
     "environment cpt/PlumeTracing-v0 (one env as gymnasium.make gives it; a sync vector of 8; one env step over "
     "the runner's mean tick, measured in the same run), with the load (--only gym, ~20 s)."
 )

@@ -97,7 +97,8 @@ def batch_rate(sets: list[str], runs: int) -> tuple[float, float]:
 
 def run(quick: bool = False) -> dict:
     out = plume_map_tick(quick)
-    paper_runs, best_runs = (40, 30) if quick else (300, 200)
+    # best: 100 missions (~250 s on 2 workers), so the whole `cpt bench` stays inside a quarter hour
+    paper_runs, best_runs = (40, 30) if quick else (300, 100)
     paper_rate, paper_wall = batch_rate(PAPER, paper_runs)
     best_rate, best_wall = batch_rate(BEST, best_runs)
     out.update({
