@@ -199,7 +199,7 @@ def test_sweep_survives_a_sigkilled_worker_and_equals_the_local_run(reference, c
                 # after the first task, kill a worker while it runs one: wait until one does (when the first
                 # progress line is read, a loaded machine's scheduler may be between two tasks: none assigned)
                 busy = wait_until(lambda: {a: t for a, t in c.processing().items() if t}, "a worker running a task",
-                                  lambda: time.sleep(0.01), deadline_s=60, procs=[p])
+                                  deadline_s=60, procs=[p])
                 addr = line["worker"] if line["worker"] in busy else next(iter(busy))
                 lost = busy[addr]
                 killed = by_addr[addr]
@@ -226,10 +226,19 @@ def test_a_worker_with_another_cpt_version_is_refused_with_one_line(cluster, tmp
     bad = cluster["worker"]("bad", "--preload", str(pre))
     from distributed import Client
 
+    def names(c) -> set[str]:
+        return {w["name"] for w in c.scheduler_info()["workers"].values()}
+
     with Client(cluster["address"], timeout="30s") as c:
-        wait_until(lambda: "bad" in {w["name"] for w in c.scheduler_info()["workers"].values()},
-                   "the other cpt's worker registered", lambda: time.sleep(0.2), procs=[bad])
-    rc, _, err = finish(cpt("sweep", *COMMON, "--out", str(tmp_path / "s"), "--scheduler", cluster["address"]))
+        try:
+            wait_until(lambda: "bad" in names(c), "the other cpt's worker registered", procs=[bad])
+            rc, _, err = finish(cpt("sweep", *COMMON, "--out", str(tmp_path / "s"), "--scheduler",
+                                    cluster["address"]))
+        finally:
+            # the cluster is the module's: a sweep of a later test would be refused while this worker stays
+            bad.terminate()
+            bad.wait(timeout=60)
+            wait_until(lambda: "bad" not in names(c), "the scheduler dropped the other cpt's worker")
     assert rc == 2
     assert "runs cpt 0.0.0-other, this client cpt" in err and "refused" in err
     assert len(err.strip().splitlines()) == 1, err
