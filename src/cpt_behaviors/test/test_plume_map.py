@@ -1,6 +1,6 @@
 """Construct-Plume-Map: the HMM against brute-force Bayes on hand-built grids, the compiled update
 against a dense numpy formulation of the same model tick by tick, its concentration near the true
-source on a simulated detection history, its cost per update, and the behavior's switching."""
+source on a simulated detection history, a tick that allocates nothing, and the behavior's switching."""
 
 import itertools
 import math
@@ -41,7 +41,8 @@ def test_axis_operator_weights_are_a_probability_split():
 def test_source_posterior_matches_brute_force_bayes_on_a_small_2d_grid():
     rng = np.random.default_rng(5)
     p = PlumeMapParams(x_min=0.0, x_max=5.0, y_min=0.0, y_max=4.0, cell=1.0, spread=0.2, release_rate=2.0,
-                       p_detect=0.6, p_false=0.05, window=1e9, evidence_weight=1.0, flow_tau=0.0, max_dt=10.0)
+                       p_detect=0.6, p_false=0.05, window=1e9, evidence_weight=1.0, flow_tau=0.0, max_dt=10.0,
+                       evidence_period=0.0)
     pm = PlumeMap(p)
     nx, ny = pm.nx, pm.ny
     assert (nx, ny) == (5, 4)
@@ -148,6 +149,7 @@ class _DenseReference:
         self.hist_s = 0.0
         self.t = None
         self.max_steps = (0, 0)  # most sub-steps: of an update (gaps), of an axis operator (strong flow)
+        self.pending = None  # [cell, misses, s]: misses not scored yet (evidence_period)
 
     def update(self, s, z):
         p = self.p
@@ -172,18 +174,35 @@ class _DenseReference:
             q = -np.expm1(-p.release_rate * hs * self.source)
             self.presence = 1.0 - (1.0 - np.minimum(moved, 1.0)) * (1.0 - q)
         ix, iy = math.floor((s.x - p.x_min) / p.cell), math.floor((s.y - p.y_min) / p.cell)
-        if not (0 <= ix < self.nx and 0 <= iy < self.ny):
+        inside = 0 <= ix < self.nx and 0 <= iy < self.ny
+        if self.pending and self.pending[0] != (iy, ix):
+            self.score(*self.pending[0], 0, self.pending[1])
+        if not inside:
             return
         m = self.presence[iy, ix]
         a, b = (p.p_detect, p.p_false) if z else (1.0 - p.p_detect, 1.0 - p.p_false)
         self.presence[iy, ix] = a * m / (a * m + b * (1.0 - m))
+        if not self.pending:
+            self.pending = [(iy, ix), 0, 0.0]
+        if z:
+            self.score(iy, ix, 1, self.pending[1])
+            return
+        self.pending[1] += 1
+        self.pending[2] += h
+        if self.pending[2] >= p.evidence_period - 1e-9:
+            self.score(iy, ix, 0, self.pending[1])
+
+    def score(self, iy, ix, n_det, n_miss):
+        """The misses and detections seen in cell (iy, ix), every one with the μ of now."""
+        p = self.p
+        self.pending = None
         mu = np.zeros((self.ny, self.nx))
         fx, fy = np.eye(self.nx)[ix], np.eye(self.ny)[iy]
         for hs, tx, ty in reversed(self.hist):  # newest first: emission i moved by the newer transitions
             mu += p.release_rate * hs * np.outer(fy, fx)
             fx, fy = tx.T @ fx, ty.T @ fy
         p1 = p.p_false + (p.p_detect - p.p_false) * (1.0 - np.exp(-mu))
-        self.loglik += p.evidence_weight * np.log(p1 if z else 1.0 - p1)
+        self.loglik += p.evidence_weight * (n_det * np.log(p1) + n_miss * np.log(1.0 - p1))
         lp = self.log_prior + self.loglik
         w = np.exp(lp - lp.max())
         self.source = w / w.sum()
@@ -202,13 +221,15 @@ def _random_history(seed, n, area=(0.0, 30.0, -10.0, 10.0)):
         yield Sensing(t, x, y, 0.0, u, v, 0.0), bool(rng.random() < 0.15)
 
 
+@pytest.mark.parametrize("period", [0.0, 1.0], ids=["exact", "evidence_period"])
 @pytest.mark.parametrize("history", ["random", "simulated"])
-def test_compiled_update_equals_the_dense_formulation_tick_by_tick(history):
+def test_compiled_update_equals_the_dense_formulation_tick_by_tick(history, period):
     if history == "random":
-        p = PlumeMapParams(x_min=0.0, x_max=30.0, y_min=-10.0, y_max=10.0, cell=2.0, window=8.0, max_dt=1.0)
+        p = PlumeMapParams(x_min=0.0, x_max=30.0, y_min=-10.0, y_max=10.0, cell=2.0, window=8.0, max_dt=1.0,
+                           evidence_period=period)
         ticks = list(_random_history(3, 400))
     else:  # the defaults (40 x 40 cells, 600 transitions) on a simulated mission's first 80 s
-        p = PlumeMapParams()
+        p = PlumeMapParams(evidence_period=period)
         ticks = list(itertools.islice(_lawnmower_history(seed=1), 800))
     pm, ref = PlumeMap(p), _DenseReference(p)
     worst_presence = worst_source = 0.0
@@ -222,7 +243,8 @@ def test_compiled_update_equals_the_dense_formulation_tick_by_tick(history):
     if history == "random":
         assert min(ref.max_steps) > 1  # both kinds of sub-steps were exercised
     assert pm.n_detections > 5
-    assert worst_presence < 1e-9 and worst_source < 1e-9, (worst_presence, worst_source)
+    # the fused compiled pass (series for tiny arguments, libm otherwise) is today's numpy formulation
+    assert worst_presence < 1e-12 and worst_source < 1e-12, (worst_presence, worst_source)
     cell = pm.cell_of(12.0, 1.0)
     np.testing.assert_allclose(pm.expected_filaments(cell), _dense_mu(ref, cell), rtol=1e-9, atol=1e-12)
 
@@ -271,20 +293,6 @@ def test_source_map_concentrates_near_the_true_source_after_a_seeded_simulated_h
     assert pm.source_mass_within(20.0, 0.0, 10.0) > 0.5  # vs 0.03 under the uniform prior
     # the odor-presence map is high where the plume was crossed, low up-flow of the source
     assert pm.presence[pm.cell_of(25.0, 0.0)] > pm.presence[pm.cell_of(5.0, 0.0)]
-
-
-def test_update_cost_on_the_100_m_area_fits_a_control_tick():
-    pm = PlumeMap(PlumeMapParams())  # 40 x 40 cells, 60 s window = 600 stored transitions at 10 Hz
-    rng = np.random.default_rng(0)
-    for k in range(700):  # fill the window (and compile)
-        pm.update(Sensing(0.1 * k, 50.0, 0.0, 0.0, 2.0 + rng.normal(0, 0.1), rng.normal(0, 0.1), 0.0), k % 50 == 0)
-    n = 200
-    t0 = time.perf_counter()
-    for k in range(700, 700 + n):
-        pm.update(Sensing(0.1 * k, 50.0, 0.0, 0.0, 2.0, 0.1, 0.0), k % 50 == 0)
-    us = 1e6 * (time.perf_counter() - t0) / n
-    print(f"plume map update: {us:.0f} us ({pm.nx}x{pm.ny} cells, {pm.window_transitions} transitions)")
-    assert us < 5000.0  # well under the 100 ms tick even on a loaded 2-core machine
 
 
 def test_grid_geometry_and_occupancy_export():

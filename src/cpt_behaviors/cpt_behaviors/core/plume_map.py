@@ -30,10 +30,13 @@ Two models, two maps:
   P_d, P_f. Cells are treated as independent (exact when each cell has one parent, e.g. a pure
   shift, or a single cell; test_plume_map).
 
-Cost: a tick is the transition of the presence map, 2 × (window / h) chain steps, one
-(ny × L) · (L × nx) matrix product (L = window / h transitions: 600 at the defaults, ~1 M
-multiply-adds, the largest part) and the per-cell Bayes update; the loops are compiled
-(``plume_map_kernels``), the transcendental functions vectorised numpy.
+Cost: a tick is the transition of the presence map; a scoring of the source likelihood adds
+2 × (window / h) chain steps, one (ny × L) · (L × nx) matrix product (L = window / h transitions:
+600 at the defaults, ~1 M multiply-adds, the largest part) and the per-cell Bayes update, all
+compiled (``plume_map_kernels``), with no allocation. Misses are scored once per
+``evidence_period`` (and detections at once), so the backward pass runs at the rate the tempered
+evidence has (~1 observation per second), not every tick; ``evidence_period: 0`` scores every
+tick with its own μ, the exact update (docs/performance.md says what that changes).
 """
 
 from __future__ import annotations
@@ -82,6 +85,11 @@ class PlumeMapParams:
     evidence_weight : exponent of each observation's likelihood (0..1]. Default 0.1: consecutive
         10 Hz samples of a sample-and-hold fluorometer are far from independent; ~1 effective
         observation per second keeps the posterior from collapsing on one flow realisation.
+    evidence_period : s of misses in one cell scored together, with the μ of the tick that ends them
+        (weight evidence_weight × their count); a detection, a new cell or leaving the grid ends them
+        at once. Default 1.0: evidence_weight 0.1 at 10 Hz already counts one observation per second,
+        and the backward pass (the tick's cost) then runs at that rate, not every tick. 0: every tick
+        is scored with its own μ (the exact update).
     flow_tau : s, measured-flow low-pass time constant (as the other behaviors). Default 2.0.
     max_dt : s, an update longer than this (a gap in the data) is applied as several. Default 1.0.
     """
@@ -97,6 +105,7 @@ class PlumeMapParams:
     p_false: float = spec(0.002, lo=0.0, hi=1.0)
     window: float = spec(60.0, lo=0.0, hi=1e9, strict=True, unit="s")
     evidence_weight: float = spec(0.1, lo=0.0, hi=1.0, strict=True)
+    evidence_period: float = spec(1.0, lo=0.0, hi=60.0, unit="s")
     flow_tau: float = spec(2.0, lo=0.0, hi=100.0, unit="s")
     max_dt: float = spec(1.0, lo=0.01, hi=1000.0, unit="s")
 
@@ -168,8 +177,15 @@ class PlumeMap:
         self._hist = np.zeros((256, 9))
         self._ctr = np.zeros(2, dtype=np.int64)
         self._hsum = np.zeros(1)  # Σ h over the window
-        self._work = np.empty((self.ny, self.nx))
-        self._em = np.empty((self.ny, self.nx))
+        self._work = np.empty((self.ny, self.nx))  # the presence transition's scratch
+        self._mu = np.empty((self.ny, self.nx))  # μ_S(c) of the last scoring
+        self._em = np.empty((self.ny, self.nx))  # expm1(−r h w) of the posterior, for (_em_key)
+        self._em_key: tuple[int, float] | None = None
+        self._chains(self._hist.shape[0])
+        self._post_gen = 0  # scorings so far: the posterior's version
+        self._miss_cell: tuple[int, int] | None = None  # misses not scored yet: where, how many, s
+        self._n_miss = 0
+        self._miss_s = 0.0
         p = self.params
         self._prm = np.array([p.spread, p.cell, p.release_rate, p.p_detect, p.p_false, p.evidence_weight, p.window])
         self._t: float | None = None
@@ -213,8 +229,8 @@ class PlumeMap:
     # -- the HMM ----------------------------------------------------------------------------------
     def update(self, s: Sensing, detected: bool) -> None:
         """One tick: transition by the filtered measured flow since the last update, then the
-        binary observation (detection / non-detection) at the vehicle's cell (compiled loops in
-        ``plume_map_kernels``, vectorised transcendental functions in numpy)."""
+        binary observation (detection / non-detection) at the vehicle's cell: the presence map at
+        once, the source likelihood at ``evidence_period`` (compiled in ``plume_map_kernels``)."""
         p = self.params
         u, v = self._flow.update(s.t, s.flow_u, s.flow_v)
         h = 0.0 if self._t is None else s.t - self._t
@@ -233,20 +249,41 @@ class PlumeMap:
             iy, ix = cell
             self.n_detections += int(bool(detected))
         z = bool(detected)
-        # presence: expm1(−r h w) of the source posterior w, then the transitions and the observation
-        em = self._em
-        np.expm1(np.multiply(self._state[2], -p.release_rate * (h / n_sub), out=em), out=em)
+        # presence: expm1(−r h w) of the source posterior w (recomputed when w or h changed), then the
+        # transitions and the observation
+        hs = h / n_sub
+        if self._em_key != (self._post_gen, hs):
+            kn.presence_release(self._state[2], p.release_rate * hs, self._em)
+            self._em_key = (self._post_gen, hs)
         kn.transition_and_observe(self._state, self._hist, self._ctr, self._hsum, h, n_sub, u, v, ix, iy, z,
-                                  self._prm, em, self._work)
+                                  self._prm, self._em, self._work)
+        # source: misses wait (evidence_period) in the cell they were seen in; a detection is scored at once
+        if self._n_miss and cell != self._miss_cell:
+            self._score(self._miss_cell, 0)
         if cell is None:
             return
-        # source: tempered Bayes with the probability of the observation under every source cell
-        # (μ in _work); the transcendental functions in numpy's vectorised loops
-        np.expm1(np.negative(self._work, out=em), out=em)
-        kn.detection_probability(em, z, self._prm)
-        top = kn.accumulate(self._state, np.log(em, out=em), self._prm)
-        np.exp(np.subtract(em, top, out=em), out=em)
-        np.divide(em, em.sum(), out=self._state[2])
+        self._miss_cell = cell
+        if z:
+            self._score(cell, 1)
+            return
+        self._n_miss += 1
+        self._miss_s += h
+        if self._miss_s >= p.evidence_period - 1e-9:
+            self._score(cell, 0)
+
+    def _score(self, cell: tuple[int, int], n_det: int) -> None:
+        """Tempered Bayes for the pending misses and ``n_det`` detections in ``cell``, with μ of now."""
+        kn.score(self._state, self._hist, self._ctr, cell[1], cell[0], n_det, self._n_miss, self._prm, self._mu,
+                 self._fx, self._a, self._f, self._g)
+        self._n_miss, self._miss_s = 0, 0.0
+        self._post_gen += 1
+
+    def _chains(self, rows: int) -> None:
+        """The backward pass's buffers for up to ``rows`` transitions (sized with the history)."""
+        self._fx = np.empty(rows * self.nx)
+        self._a = np.empty(rows * self.ny)
+        self._f = np.empty(max(self.nx, self.ny) + 2)
+        self._g = np.empty(max(self.nx, self.ny) + 2)
 
     def _reserve(self, n: int) -> None:
         """Room for ``n`` more history rows: compact the window to the front (amortised O(1)), grow if
@@ -259,6 +296,8 @@ class PlumeMap:
         while keep + n > size // 2:
             size *= 2
         buf = self._hist if size == self._hist.shape[0] else np.zeros((size, 9))
+        if buf is not self._hist:
+            self._chains(size)
         buf[:keep] = self._hist[start:end]
         self._hist = buf
         self._ctr[:] = (0, keep)
@@ -267,7 +306,7 @@ class PlumeMap:
         """μ_S(cell, now) for every source cell S, (ny, nx): the backward (adjoint) pass."""
         out = np.empty((self.ny, self.nx))
         kn.expected_filaments(self._hist, int(self._ctr[0]), int(self._ctr[1]), int(cell[1]), int(cell[0]),
-                              self.params.release_rate, out)
+                              self.params.release_rate, out, self._fx, self._a, self._f, self._g)
         return out
 
     # -- outputs ----------------------------------------------------------------------------------

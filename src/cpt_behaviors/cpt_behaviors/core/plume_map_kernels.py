@@ -7,9 +7,9 @@ another file could silently run a stale cached copy after that file changed (as 
 The arithmetic is the map's formulation term by term, in the same order (see ``core.plume_map``):
 the donor-cell transition of the odor-presence map, the backward chains and their contraction into
 μ_S(c) for every source cell S (one BLAS matrix product), the tempered Bayes update of the source
-log-likelihood. The transcendental functions of a tick (expm1, log, exp over every cell) stay in
-numpy, whose vectorised loops are ~10x faster than numba's scalar libm calls here; ``PlumeMap.update``
-interleaves the two.
+log-likelihood. The transcendental functions (expm1, log1p, exp over every cell) are in the same
+compiled pass (``score``): most cells' arguments are tiny, and there the exact series replaces libm.
+Every buffer is the map's: a tick allocates nothing.
 
 State layout (``PlumeMap``): ``state`` (4, ny, nx) = presence, source log-likelihood, source
 posterior, log prior; ``hist`` rows (h, then (n, w−, w0, w+) along x and along y), chronological;
@@ -86,17 +86,19 @@ def _push_y(a, tmp, n, wm, w0, wp):
 
 
 @njit(cache=True)
-def _chain(c, hist, col, end, out, scale):
+def _chain(c, hist, col, end, out, scale, f, g):
     """Backward (adjoint, up-flow) chain of cell ``c`` along one axis, newest transition first:
     f_0 = e_c, f_{k+1} = T_k^T f_k with T_k = (n, w−, w0, w+) of ``hist[end − 1 − k, col:col + 4]``,
     i.e. (T^T f)_j = w0 f_j + w+ f_{j+1} + w− f_{j−1}. Row k of ``out`` (L × size) is f_k; with
     ``scale`` > 0, column k of ``out`` (size × L) is scale · (f_k h_k) instead (the matrix product's
     left operand, C-ordered). f is padded with a zero cell at each end (the edge cells have no
-    neighbour there; adding 0 changes no sum), so the loop vectorises."""
+    neighbour there; adding 0 changes no sum), so the loop vectorises. ``f``, ``g``: the caller's
+    buffers of at least size + 2 (no allocation per tick)."""
     size = out.shape[0] if scale > 0.0 else out.shape[1]
     L = out.shape[1] if scale > 0.0 else out.shape[0]
-    f = np.zeros(size + 2)
-    g = np.zeros(size + 2)
+    f[: size + 2] = 0.0
+    g[0] = 0.0
+    g[size + 1] = 0.0
     f[c + 1] = 1.0
     for k in range(L):
         i = end - 1 - k
@@ -118,19 +120,22 @@ def _chain(c, hist, col, end, out, scale):
 
 
 @njit(cache=True)
-def expected_filaments(hist, start, end, ix, iy, rate, out):
+def expected_filaments(hist, start, end, ix, iy, rate, out, fx_buf, a_buf, f, g):
     """μ_S(c, now) for every source cell S into ``out`` (ny, nx), c = (iy, ix): r Σ_i h_i f^y_i ⊗ f^x_i
     over the window's transitions (the backward pass, exact for the separable T = T_y ⊗ T_x).
-    Emission k (after transition k) is moved by the transitions newer than k: row k of the chains."""
+    Emission k (after transition k) is moved by the transitions newer than k: row k of the chains.
+    ``fx_buf`` (≥ L·nx), ``a_buf`` (≥ ny·L), ``f``, ``g`` (≥ max(nx, ny) + 2): the map's buffers,
+    so a tick allocates nothing (a ~200 kB pair per tick cost a page-fault storm in a Dask worker,
+    whose nanny sets MALLOC_TRIM_THRESHOLD_)."""
     ny, nx = out.shape
     L = end - start
     if L == 0 or rate == 0.0:
         out[:, :] = 0.0
         return
-    fx = np.empty((L, nx))
-    a = np.empty((ny, L))
-    _chain(ix, hist, 1, end, fx, 0.0)
-    _chain(iy, hist, 5, end, a, rate)
+    fx = fx_buf[: L * nx].reshape((L, nx))
+    a = a_buf[: ny * L].reshape((ny, L))
+    _chain(ix, hist, 1, end, fx, 0.0, f, g)
+    _chain(iy, hist, 5, end, a, rate, f, g)
     np.dot(a, fx, out)
 
 
@@ -139,10 +144,9 @@ def transition_and_observe(state, hist, ctr, hsum, h, n_sub, u, v, ix, iy, detec
     """The first half of a tick, in place: ``n_sub`` transitions of h / n_sub s by the flow (u, v),
     each appended to the window and applied to the presence map (``em`` = expm1(−r h w) of the
     source posterior w, so 1 − q = 1 + em); then, if the vehicle is in the grid (iy >= 0), Bayes on
-    its cell of the presence map and μ_S(c) into ``work``. ``hist`` must have room for ``n_sub``
-    more rows after ``ctr[1]``."""
+    its cell of the presence map. ``hist`` must have room for ``n_sub`` more rows after ``ctr[1]``."""
     presence = state[0]
-    spread, cell, rate, window = prm[PRM_SPREAD], prm[PRM_CELL], prm[PRM_RATE], prm[PRM_WINDOW]
+    spread, cell, window = prm[PRM_SPREAD], prm[PRM_CELL], prm[PRM_WINDOW]
     hs = h / n_sub
     for _ in range(n_sub):
         nxs, wmx, w0x, wpx = axis_operator(u, spread, hs, cell)
@@ -179,32 +183,76 @@ def transition_and_observe(state, hist, ctr, hsum, h, n_sub, u, v, ix, iy, detec
         a1, b1 = 1.0 - pd, 1.0 - pf
     den = a1 * m + b1 * (1.0 - m)
     presence[iy, ix] = a1 * m / den if den > 0.0 else m
-    expected_filaments(hist, ctr[0], ctr[1], ix, iy, rate, work)
+
+
+#: below these arguments the series are exact in double precision (next term < 1e-16 relative)
+SERIES_EXPM1 = 1e-5
+SERIES_LOG1P = 1e-6
+
+
+@njit(cache=True, inline="always")
+def _expm1_neg(x):
+    """expm1(−x) for x ≥ 0: −x + x²/2 − x³/6 below SERIES_EXPM1 (the next term is x⁴/24, < 5e-17 of
+    the result), else libm."""
+    if x < SERIES_EXPM1:
+        return -x + x * x * (0.5 - x * (1.0 / 6.0))
+    return math.expm1(-x)
+
+
+@njit(cache=True, inline="always")
+def _log1p(y):
+    """log1p(y): y − y²/2 + y³/3 below SERIES_LOG1P in magnitude (next term < 3e-19 relative), else libm."""
+    if abs(y) < SERIES_LOG1P:
+        return y * (1.0 - y * (0.5 - y * (1.0 / 3.0)))
+    return math.log1p(y)
 
 
 @njit(cache=True)
-def detection_probability(em, detected, prm):
-    """In place: expm1(−μ) -> the probability of the observation, P_f + (P_d − P_f)(1 − e^−μ) for a
-    detection, 1 minus that for a miss."""
-    pd, pf = prm[PRM_PD], prm[PRM_PF]
-    for r in range(em.shape[0]):
-        for j in range(em.shape[1]):
-            p1 = pf + (pd - pf) * (-em[r, j])
-            em[r, j] = p1 if detected else 1.0 - p1
+def presence_release(w, rh, em):
+    """``em`` = expm1(−r h w) per cell of the source posterior ``w`` (``rh`` = r h): 1 − P(the source
+    released odor into the cell in h), the presence map's source term."""
+    for r in range(w.shape[0]):
+        for j in range(w.shape[1]):
+            em[r, j] = _expm1_neg(rh * w[r, j])
 
 
 @njit(cache=True)
-def accumulate(state, em, prm):
-    """In place: the log-probability of the observation ``em`` is added, tempered, to the source
-    log-likelihood; ``em`` becomes log prior + log-likelihood; returns its maximum."""
-    loglik, log_prior = state[1], state[3]
-    ew = prm[PRM_EW]
+def score(state, hist, ctr, ix, iy, n_det, n_miss, prm, mu, fx_buf, a_buf, f, g):
+    """The source likelihood's update for ``n_det`` detections and ``n_miss`` misses seen in cell
+    (iy, ix), all scored with μ_S(c, now), in one compiled pass: the backward pass into ``mu``, then
+    per cell the log-probability of the observations, tempered (× evidence_weight) into the
+    log-likelihood, and the normalised posterior. A miss has probability (1 − P_f)(1 + ρ_m e) and a
+    detection P_f (1 − ρ_d e), e = expm1(−μ), ρ_m = (P_d − P_f)/(1 − P_f), ρ_d = (P_d − P_f)/P_f:
+    written so, their logs are log(1 − P_f) + log1p(ρ_m e) and log P_f + log1p(−ρ_d e), whose tiny
+    arguments (most of the grid) take the exact series instead of libm."""
+    expected_filaments(hist, ctr[0], ctr[1], ix, iy, prm[PRM_RATE], mu, fx_buf, a_buf, f, g)
+    loglik, post, log_prior = state[1], state[2], state[3]
+    ew, pd, pf = prm[PRM_EW], prm[PRM_PD], prm[PRM_PF]
+    rho_m = (pd - pf) / (1.0 - pf)
+    c_m = math.log1p(-pf)
+    direct = pf <= 0.0  # no false alarms: a detection where μ = 0 is impossible (log 0)
+    rho_d = 0.0 if direct else (pd - pf) / pf
+    c_d = -np.inf if direct else math.log(pf)
     top = -np.inf
-    for r in range(em.shape[0]):
-        for j in range(em.shape[1]):
-            loglik[r, j] += ew * em[r, j]
+    for r in range(mu.shape[0]):
+        for j in range(mu.shape[1]):
+            e = _expm1_neg(mu[r, j])
+            ll = 0.0
+            if n_miss > 0:
+                ll += n_miss * (c_m + _log1p(rho_m * e))
+            if n_det > 0:
+                ll += n_det * (math.log(pd * -e) if direct else c_d + _log1p(-rho_d * e))
+            loglik[r, j] += ew * ll
             lp = log_prior[r, j] + loglik[r, j]
-            em[r, j] = lp
+            post[r, j] = lp
             if lp > top:
                 top = lp
-    return top
+    total = 0.0
+    for r in range(mu.shape[0]):
+        for j in range(mu.shape[1]):
+            w = math.exp(post[r, j] - top)
+            post[r, j] = w
+            total += w
+    for r in range(mu.shape[0]):
+        for j in range(mu.shape[1]):
+            post[r, j] /= total

@@ -78,12 +78,13 @@ behaviors:                # angles in rad (REP-103), speeds m/s over ground, tim
     flow_tau: 2.0         # chosen: as find_plume
   plume_map:              # Construct-Plume-Map (Farrell, Pang & Li 2003 HMM); off in the paper's evaluation
     enabled: false        # paper: "the current test runs ... evaluate Find-Plume", so a failed Reacquire reverts to Find-Plume
-    cell: 2.5             # chosen: 40 x 40 cells over the area, ~80 us per update (cpt bench plume_map_tick_us)
+    cell: 2.5             # chosen: 40 x 40 cells over the area, cost per tick in cpt bench (plume_map_tick_us)
     spread: 1.0           # chosen: odor spread (diffusion) of the transitions, m^2/s
     p_detect: 0.1         # chosen: P(detection | odor in the vehicle's cell) per 0.1 s tick: intermittent plume
     p_false: 0.002        # chosen: P(detection | no odor): a rare false alarm
     window: 60.0          # chosen: s of detection history the source-likelihood (backward) pass uses
     evidence_weight: 0.1  # chosen: tempering of the per-tick evidence (ticks are correlated)
+    evidence_period: 1.0  # chosen: s of misses in one cell scored at once (0.1 x 10 Hz = one observation per second); 0 = every tick, exact
     max_duration: 90.0    # chosen: s the vehicle heads for the most likely source before Find-Plume resumes
     min_probability: 0.05 # chosen: the most likely region must hold this much probability to be used
     goal_radius: 5.0      # chosen: m, the region counts as reached within 5 m
