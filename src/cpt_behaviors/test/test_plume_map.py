@@ -4,7 +4,6 @@ source on a simulated detection history, a tick that allocates nothing, and the 
 
 import itertools
 import math
-import time
 
 import numpy as np
 import pytest

@@ -68,6 +68,16 @@ def _mean(xs: list[float]) -> float | None:
     return float(np.mean(xs)) if xs else None
 
 
+def mean_interval(xs: list[float], z: float = 1.959964) -> list[float] | None:
+    """95 % interval of a mean (normal approximation, mean ± z s/√n): what a second batch's mean must
+    fall in to count as the same method's (e.g. the plume map's exact and evidence-rate updates)."""
+    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    if len(xs) < 2:
+        return None
+    m, half = float(np.mean(xs)), z * float(np.std(xs, ddof=1)) / math.sqrt(len(xs))
+    return [m - half, m + half]
+
+
 def summarise(results: list[dict], wall_s: float) -> dict:
     """summary.json: the fixed keys (docs/missions.md, "Mission JSON") plus detail keys.
 
@@ -93,6 +103,8 @@ def summarise(results: list[dict], wall_s: float) -> dict:
         "within_2_5m": sum(2.0 <= e < 5.0 for e in errs),
         "within_5_10m": sum(5.0 <= e <= 10.0 for e in errs),
         "mean_t_d_s": _mean([r["t_d_s"] for r in succ]),
+        "mean_error_ci95": mean_interval(errs),
+        "mean_t_d_ci95": mean_interval([r["t_d_s"] for r in succ]),
         "mean_t_mission_s": _mean([r["t_mission_s"] for r in succ]),
         "mean_error_declared_m": _mean([r["error_m"] for r in results if r["declared"] is not None]),
         "collisions": sum(int(r.get("collisions") or 0) for r in results),

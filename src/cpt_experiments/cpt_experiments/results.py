@@ -56,6 +56,8 @@ PEER_TUNING = 7
 #: the built-in robustness scenarios (the paper scenario changed; no code change)
 ROBUST = ("flow_north", "moved", "slow_flow", "diagonal")
 MAP = "behaviors.plume_map.enabled=true"
+#: the plume map's exact update (every tick scored with its own μ); the default scores at evidence_period
+MAP_EXACT = "behaviors.plume_map.evidence_period=0"
 REFINED = "declare.method=refined"
 
 
@@ -136,6 +138,10 @@ BATCHES: tuple[Batch, ...] = (
     _mc("map_off_refined", "refined without the plume map (the pair of map_refined)", *_set(REFINED), runs=300,
         seed=11, minutes=0.7),
     _mc("map_refined", "refined with Construct-Plume-Map", *_set(REFINED, MAP), runs=300, seed=11, minutes=3.0),
+    _mc("map_rate_exact", "refined + map, the exact update (every tick scored): the reference of map_rate",
+        *_set(REFINED, MAP, MAP_EXACT), seed=HOLDOUT[1], minutes=14.0),
+    _mc("map_rate", "refined + map, the default update (misses scored once per evidence_period)",
+        *_set(REFINED, MAP), seed=HOLDOUT[1], minutes=5.0),
     _mc("obstacles", "SIZ_T with rocks and kelp between home and the source; the share of ticks per layer",
         "--scenario", "obstacles", runs=300, seed=11, minutes=1.5),
     # the peers' tuning (seed 7, paper scenario; <= 2000 missions each), then the benchmark on the hold-out seed

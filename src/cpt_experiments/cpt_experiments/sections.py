@@ -139,6 +139,30 @@ def _plume_map(r: dict[str, dict]) -> str:
     return "\n".join(out + ["", _prov(docs + ([bench] if bench else []))])
 
 
+def _inside(x, ci) -> str:
+    return "—" if x is None or ci is None else ("yes" if ci[0] <= x <= ci[1] else "**no**")
+
+
+def _map_rate(r: dict[str, dict]) -> str:
+    """The map's default (evidence-rate) update against the exact one on the same hold-out missions."""
+    exact, rate = r["map_rate_exact"], r["map_rate"]
+    e, a = exact["summary"], rate["summary"]
+    out = [f"The plume map's update at the evidence's rate against the exact one, the same {e['runs']} missions "
+           f"(`refined` + map, {_seeds(exact)}: no seed of it chose `evidence_period`):", ""]
+    out += _outcome_table([("exact (`evidence_period=0`)", exact), ("default (`evidence_period` 1 s)", rate)],
+                          (("worker s / mission", _per_mission_s),))
+    ci = e["success_rate_ci95"]
+    out += ["", "| the default's | value | exact's 95 % interval | inside |", "|---|---|---|---|",
+            f"| success | {100 * a['success_rate']:.1f} % | {100 * ci[0]:.1f}–{100 * ci[1]:.1f} % | "
+            f"{_inside(a['success_rate'], ci)} |",
+            f"| mean error | {_n(a['mean_error_m'])} m | {_n(e['mean_error_ci95'][0])}–{_n(e['mean_error_ci95'][1])} m | "
+            f"{_inside(a['mean_error_m'], e['mean_error_ci95'])} |",
+            f"| T̄_D | {_n(a['mean_t_d_s'], '.1f')} s | {_n(e['mean_t_d_ci95'][0], '.1f')}–{_n(e['mean_t_d_ci95'][1], '.1f')} s | "
+            f"{_inside(a['mean_t_d_s'], e['mean_t_d_ci95'])} |",
+            f"| spurious | {a['spurious']} | (exact: {e['spurious']}) | {'yes' if a['spurious'] <= e['spurious'] else '**no**'} |"]
+    return "\n".join(out + ["", _prov([exact, rate])])
+
+
 def _obstacles(r: dict[str, dict]) -> str:
     d = r["obstacles"]
     s = d["summary"]
@@ -227,6 +251,7 @@ SECTIONS: dict[str, tuple[tuple[str, ...], Callable[[dict[str, dict]], str]]] = 
     "refined": (("refined_holdout_11", "refined_holdout_5"), _refined),
     "robustness": (tuple(b.name for b in BATCHES if b.name.startswith("robust_")), _robustness),
     "plume_map": (("map_off_siz_t", "map_siz_t", "map_off_refined", "map_refined"), _plume_map),
+    "map_rate": (("map_rate_exact", "map_rate"), _map_rate),
     "obstacles": (("obstacles",), _obstacles),
     "benchmark": ((*TUNINGS, *BENCHMARKS, *(n for needs, _ in WHY_TABLES for n in needs)), _benchmark),
     "sweep": (("sweep_eps_t_n_dec",), _sweep),

@@ -7,6 +7,10 @@ obstacles mission then another path). Every mission JSON key of this machine's e
 identical (floats bit-for-bit); keys added since (``path_m``, ``path_total_m``, ``strategy``) are new
 information, not a moved result. On a target without an entry the test is skipped and says how to
 add one (``scripts/mission_results.py --add-this-machine`` runs the old commit's code here).
+
+The map's missions run with its exact update (``evidence_period: 0``, the only one the old code
+had); its default, the update at the evidence's rate, moves results by design and is checked on
+1000 hold-out missions instead (``cpt results --only map_rate_exact,map_rate``).
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ BEFORE = Path(__file__).resolve().parents[3] / "tests" / "data" / "mission_resul
 def _one(key: str) -> tuple[str, dict]:
     case, seed = key.rsplit("/", 1)
     name, *sets = case.split("+")
+    if "behaviors.plume_map.enabled=true" in sets:
+        sets.append("behaviors.plume_map.evidence_period=0")
     r = run_mission(load_scenario(name, sets), int(seed))
     r.pop("wall_s", None)
     return key, json.loads(json.dumps(r))
