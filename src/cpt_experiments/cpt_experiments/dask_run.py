@@ -26,6 +26,12 @@ log = logging.getLogger(__name__)
 # workers) is ~0.03 % of a task (50 x ~0.3 s); fewer towards the end so the workers finish
 # together (a 1000-mission run ends with single-mission tasks: ~1.5 % of those few tasks).
 MIN_BATCH, MAX_BATCH = 1, 50
+#: dask config for cpt's own local cluster. The nanny's default pre-spawn environment sets
+#: MALLOC_TRIM_THRESHOLD_=65536 in every worker, which turns off glibc's dynamic mmap threshold: each
+#: buffer over 128 kB a tick allocates is then mapped and unmapped every time (the plume map's
+#: ~200 kB chains once cost ~86 page faults per tick, 3x its plain-process time). Unset for our
+#: workers; the BLAS/OpenMP one-thread settings of the same block stay (a worker runs one mission).
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 class VersionMismatch(RuntimeError):
@@ -100,6 +106,7 @@ def connect(scheduler: str | None, workers: int, worker_timeout: float = 60.0) -
     worker process, as a mission holds the GIL.
     """
     try:
+        import dask
         from distributed import Client, LocalCluster
     except ImportError as exc:
         raise CptError(f"dask.distributed is not installed ({exc}); make setup installs it") from None
@@ -107,9 +114,10 @@ def connect(scheduler: str | None, workers: int, worker_timeout: float = 60.0) -
     try:
         if scheduler is None:
             try:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                       dashboard_address="127.0.0.1:0", worker_dashboard_address=None,
-                                       silence_logs=logging.ERROR)
+                with dask.config.set(WORKER_CONFIG):
+                    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                           dashboard_address="127.0.0.1:0", worker_dashboard_address=None,
+                                           silence_logs=logging.ERROR)
                 client = Client(cluster)
             except Exception as exc:  # noqa: BLE001 - any start-up failure is one line for the user
                 raise CptError(f"cannot start a local Dask cluster: {type(exc).__name__}: {exc}", code=1) from None
