@@ -181,6 +181,8 @@ class PlumeMap:
         self._mu = np.empty((self.ny, self.nx))  # μ_S(c) of the last scoring
         self._em = np.empty((self.ny, self.nx))  # expm1(−r h w) of the posterior, for (_em_key)
         self._em_key: tuple[int, float] | None = None
+        self._s1 = np.empty(self.ny * self.nx)  # the scoring's scratch
+        self._s2 = np.empty(self.ny * self.nx)
         self._chains(self._hist.shape[0])
         self._post_gen = 0  # scorings so far: the posterior's version
         self._miss_cell: tuple[int, int] | None = None  # misses not scored yet: where, how many, s
@@ -201,6 +203,11 @@ class PlumeMap:
     def source(self) -> np.ndarray:
         """P(source in cell | observations), (ny, nx), sums to 1 (a view the next update overwrites)."""
         return self._state[2]
+
+    @property
+    def n_scorings(self) -> int:
+        """Updates of the source likelihood so far (every tick with ``evidence_period`` 0)."""
+        return self._post_gen
 
     @property
     def window_transitions(self) -> int:
@@ -274,7 +281,7 @@ class PlumeMap:
     def _score(self, cell: tuple[int, int], n_det: int) -> None:
         """Tempered Bayes for the pending misses and ``n_det`` detections in ``cell``, with μ of now."""
         kn.score(self._state, self._hist, self._ctr, cell[1], cell[0], n_det, self._n_miss, self._prm, self._mu,
-                 self._fx, self._a, self._f, self._g)
+                 self._fx, self._a, self._f, self._g, self._s1, self._s2)
         self._n_miss, self._miss_s = 0, 0.0
         self._post_gen += 1
 

@@ -89,13 +89,12 @@ def _push_y(a, tmp, n, wm, w0, wp):
 def _chain(c, hist, col, end, out, scale, f, g):
     """Backward (adjoint, up-flow) chain of cell ``c`` along one axis, newest transition first:
     f_0 = e_c, f_{k+1} = T_k^T f_k with T_k = (n, w−, w0, w+) of ``hist[end − 1 − k, col:col + 4]``,
-    i.e. (T^T f)_j = w0 f_j + w+ f_{j+1} + w− f_{j−1}. Row k of ``out`` (L × size) is f_k; with
-    ``scale`` > 0, column k of ``out`` (size × L) is scale · (f_k h_k) instead (the matrix product's
-    left operand, C-ordered). f is padded with a zero cell at each end (the edge cells have no
+    i.e. (T^T f)_j = w0 f_j + w+ f_{j+1} + w− f_{j−1}. Row k of ``out`` (L × size) is f_k, or with
+    ``scale`` > 0 scale · (f_k h_k) (the matrix product's left operand, transposed): rows, so every
+    write is contiguous. f is padded with a zero cell at each end (the edge cells have no
     neighbour there; adding 0 changes no sum), so the loop vectorises. ``f``, ``g``: the caller's
     buffers of at least size + 2 (no allocation per tick)."""
-    size = out.shape[0] if scale > 0.0 else out.shape[1]
-    L = out.shape[1] if scale > 0.0 else out.shape[0]
+    L, size = out.shape
     f[: size + 2] = 0.0
     g[0] = 0.0
     g[size + 1] = 0.0
@@ -103,9 +102,9 @@ def _chain(c, hist, col, end, out, scale, f, g):
     for k in range(L):
         i = end - 1 - k
         if scale > 0.0:
-            h = hist[i, 0]
+            sh = scale * hist[i, 0]
             for j in range(size):
-                out[j, k] = scale * (f[j + 1] * h)
+                out[k, j] = sh * f[j + 1]
         else:
             for j in range(size):
                 out[k, j] = f[j + 1]
@@ -124,7 +123,7 @@ def expected_filaments(hist, start, end, ix, iy, rate, out, fx_buf, a_buf, f, g)
     """μ_S(c, now) for every source cell S into ``out`` (ny, nx), c = (iy, ix): r Σ_i h_i f^y_i ⊗ f^x_i
     over the window's transitions (the backward pass, exact for the separable T = T_y ⊗ T_x).
     Emission k (after transition k) is moved by the transitions newer than k: row k of the chains.
-    ``fx_buf`` (≥ L·nx), ``a_buf`` (≥ ny·L), ``f``, ``g`` (≥ max(nx, ny) + 2): the map's buffers,
+    ``fx_buf`` (≥ L·nx), ``a_buf`` (≥ L·ny), ``f``, ``g`` (≥ max(nx, ny) + 2): the map's buffers,
     so a tick allocates nothing (a ~200 kB pair per tick cost a page-fault storm in a Dask worker,
     whose nanny sets MALLOC_TRIM_THRESHOLD_)."""
     ny, nx = out.shape
@@ -133,10 +132,10 @@ def expected_filaments(hist, start, end, ix, iy, rate, out, fx_buf, a_buf, f, g)
         out[:, :] = 0.0
         return
     fx = fx_buf[: L * nx].reshape((L, nx))
-    a = a_buf[: ny * L].reshape((ny, L))
+    a = a_buf[: L * ny].reshape((L, ny))
     _chain(ix, hist, 1, end, fx, 0.0, f, g)
     _chain(iy, hist, 5, end, a, rate, f, g)
-    np.dot(a, fx, out)
+    np.dot(a.T, fx, out)
 
 
 @njit(cache=True)
@@ -207,6 +206,53 @@ def _log1p(y):
     return math.log1p(y)
 
 
+_LOG2E = 1.4426950408889634
+_LN2_HI = 6.93147180369123816490e-01  # ln 2 in two parts (Cody & Waite): k·_LN2_HI is exact
+_LN2_LO = 1.90821492927058770002e-10
+_MAGIC = 6755399441055744.0  # 1.5·2^52: y + _MAGIC rounds y to the integer held in the low mantissa bits
+_MAGIC_BITS = 0x4338000000000000
+_EXP_MIN = -708.0  # exp below this is < 3e-308: taken as 0
+
+
+@njit(cache=True)
+def exp_nonpositive(x, out, scratch):
+    """``out`` = exp(``x``) for x ≤ 0 (1-D, any length; ``scratch`` as long), in three loops LLVM
+    vectorises on AVX2 (libm's exp is one call per element, numpy's SIMD exp needs AVX-512):
+    x = k ln 2 + r with |r| ≤ ln 2 / 2 (k by the round-to-integer trick, no float->int conversion),
+    exp(r) by its Taylor series to r^13 (remainder < 5e-18 relative), 2^k built in the exponent
+    bits. Within 2 ulp of libm; below −708 (and −inf) it gives 0."""
+    n = x.shape[0]
+    bits = scratch.view(np.int64)
+    for i in range(n):
+        xi = max(x[i], _EXP_MIN)
+        t = xi * _LOG2E + _MAGIC
+        scratch[i] = t
+        k = t - _MAGIC
+        r = (xi - k * _LN2_HI) - k * _LN2_LO
+        out[i] = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (
+            1.0 / 720.0 + r * (1.0 / 5040.0 + r * (1.0 / 40320.0 + r * (1.0 / 362880.0 + r * (
+                1.0 / 3628800.0 + r * (1.0 / 39916800.0 + r * (1.0 / 479001600.0 + r * (1.0 / 6227020800.0)))))))))))))
+    for i in range(n):
+        bits[i] = (bits[i] - _MAGIC_BITS + 1023) << 52  # the float 2^k
+    for i in range(n):
+        out[i] = out[i] * scratch[i] if x[i] > _EXP_MIN else 0.0
+
+
+#: ρ_m at most this: a miss's log-probability by the series of log1p (18 terms, < 1e-19 absolute)
+SERIES_RHO = 0.1
+
+
+@njit(cache=True, inline="always")
+def _log1p_small(y):
+    """log1p(y) for |y| ≤ SERIES_RHO: Σ_(k ≤ 18) (−1)^(k+1) y^k / k by Horner (the remainder is
+    below 0.1^19 / 19 < 1e-20); no division and no branch, so the loop vectorises (a division kept
+    LLVM from it)."""
+    c = 1.0 / 18.0
+    for k in range(17, 0, -1):  # unrolled by LLVM: k is a constant range
+        c = 1.0 / k - y * c
+    return y * c
+
+
 @njit(cache=True)
 def presence_release(w, rh, em):
     """``em`` = expm1(−r h w) per cell of the source posterior ``w`` (``rh`` = r h): 1 − P(the source
@@ -217,42 +263,59 @@ def presence_release(w, rh, em):
 
 
 @njit(cache=True)
-def score(state, hist, ctr, ix, iy, n_det, n_miss, prm, mu, fx_buf, a_buf, f, g):
+def score(state, hist, ctr, ix, iy, n_det, n_miss, prm, mu, fx_buf, a_buf, f, g, s1, s2):
     """The source likelihood's update for ``n_det`` detections and ``n_miss`` misses seen in cell
     (iy, ix), all scored with μ_S(c, now), in one compiled pass: the backward pass into ``mu``, then
     per cell the log-probability of the observations, tempered (× evidence_weight) into the
     log-likelihood, and the normalised posterior. A miss has probability (1 − P_f)(1 + ρ_m e) and a
     detection P_f (1 − ρ_d e), e = expm1(−μ), ρ_m = (P_d − P_f)/(1 − P_f), ρ_d = (P_d − P_f)/P_f:
-    written so, their logs are log(1 − P_f) + log1p(ρ_m e) and log P_f + log1p(−ρ_d e), whose tiny
-    arguments (most of the grid) take the exact series instead of libm."""
+    their logs are log(1 − P_f) + log1p(ρ_m e) and log P_f + log1p(−ρ_d e). Misses alone (most
+    scorings) with ρ_m ≤ SERIES_RHO take vectorised loops (``exp_nonpositive``, the series of
+    log1p: the log-likelihood is a sum, so e is needed to 1e-16 absolute, which exp(−μ) − 1 gives);
+    a detection takes libm with the exact series for tiny arguments. ``s1``, ``s2``: scratch of
+    ny·nx."""
     expected_filaments(hist, ctr[0], ctr[1], ix, iy, prm[PRM_RATE], mu, fx_buf, a_buf, f, g)
     loglik, post, log_prior = state[1], state[2], state[3]
+    ny, nx = mu.shape
+    n = ny * nx
     ew, pd, pf = prm[PRM_EW], prm[PRM_PD], prm[PRM_PF]
     rho_m = (pd - pf) / (1.0 - pf)
     c_m = math.log1p(-pf)
-    direct = pf <= 0.0  # no false alarms: a detection where μ = 0 is impossible (log 0)
-    rho_d = 0.0 if direct else (pd - pf) / pf
-    c_d = -np.inf if direct else math.log(pf)
+    ll_flat = loglik.reshape(n)
+    lp_flat = post.reshape(n)
+    prior_flat = log_prior.reshape(n)
+    if n_det == 0 and rho_m <= SERIES_RHO:
+        x = s1
+        mu_flat = mu.reshape(n)
+        for i in range(n):
+            x[i] = -mu_flat[i]
+        exp_nonpositive(x, s1, s2)  # in place: s1 = exp(−μ)
+        wm = ew * n_miss
+        for i in range(n):
+            ll_flat[i] += wm * (c_m + _log1p_small(rho_m * (s1[i] - 1.0)))
+            lp_flat[i] = prior_flat[i] + ll_flat[i]
+    else:
+        direct = pf <= 0.0  # no false alarms: a detection where μ = 0 is impossible (log 0)
+        rho_d = 0.0 if direct else (pd - pf) / pf
+        c_d = -np.inf if direct else math.log(pf)
+        for r in range(ny):
+            for j in range(nx):
+                e = _expm1_neg(mu[r, j])
+                ll = 0.0
+                if n_miss > 0:
+                    ll += n_miss * (c_m + _log1p(rho_m * e))
+                if n_det > 0:
+                    ll += n_det * (math.log(pd * -e) if direct else c_d + _log1p(-rho_d * e))
+                loglik[r, j] += ew * ll
+                post[r, j] = log_prior[r, j] + loglik[r, j]
     top = -np.inf
-    for r in range(mu.shape[0]):
-        for j in range(mu.shape[1]):
-            e = _expm1_neg(mu[r, j])
-            ll = 0.0
-            if n_miss > 0:
-                ll += n_miss * (c_m + _log1p(rho_m * e))
-            if n_det > 0:
-                ll += n_det * (math.log(pd * -e) if direct else c_d + _log1p(-rho_d * e))
-            loglik[r, j] += ew * ll
-            lp = log_prior[r, j] + loglik[r, j]
-            post[r, j] = lp
-            if lp > top:
-                top = lp
+    for i in range(n):
+        top = max(top, lp_flat[i])
+    for i in range(n):
+        s1[i] = lp_flat[i] - top
+    exp_nonpositive(s1, lp_flat, s2)
     total = 0.0
-    for r in range(mu.shape[0]):
-        for j in range(mu.shape[1]):
-            w = math.exp(post[r, j] - top)
-            post[r, j] = w
-            total += w
-    for r in range(mu.shape[0]):
-        for j in range(mu.shape[1]):
-            post[r, j] /= total
+    for i in range(n):
+        total += lp_flat[i]
+    for i in range(n):
+        lp_flat[i] /= total
