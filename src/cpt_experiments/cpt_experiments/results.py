@@ -380,6 +380,7 @@ def run_batch(batch: Batch, results_dir: Path, cpt: Sequence[str],
     (``code_version``).
     """
     version = code_version(allow_dirty=allow_dirty)
+    commit = _git(_repo(), "rev-parse", "HEAD")  # at the start, as the version: a commit made meanwhile is not it
     results_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"cpt-results-{batch.name}-") as tmp:
         out = Path(tmp) / "out"
@@ -394,7 +395,7 @@ def run_batch(batch: Batch, results_dir: Path, cpt: Sequence[str],
             raise CptError(f"results {batch.name}: `{batch.command}` exited {returncode}: {last}", 1)
         doc = {
             "name": batch.name, "what": batch.what, "command": batch.command, "kind": batch.kind,
-            "tuned_on": batch.tuned_on, "code_version": version, "code_commit": _git(_repo(), "rev-parse", "HEAD"),
+            "tuned_on": batch.tuned_on, "code_version": version, "code_commit": commit,
             "machine": {**machine(), "load_before": [round(x, 2) for x in load0],
                         "load_after": [round(x, 2) for x in load1]},
             "produced": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "wall_s": round(wall, 1),
