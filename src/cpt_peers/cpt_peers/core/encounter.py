@@ -130,9 +130,7 @@ def spread(w: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[float, float, f
     GrGSL (its square, the posterior variance); the largest axis is the standard deviation along
     the cloud's longest axis (sqrt of the weighted covariance's largest eigenvalue).
     """
-    mx, my = float(np.dot(w, x)), float(np.dot(w, y))
-    ddx, ddy = x - mx, y - my
-    sxx, syy, sxy = float(np.dot(w, ddx * ddx)), float(np.dot(w, ddy * ddy)), float(np.dot(w, ddx * ddy))
+    mx, my, sxx, syy, sxy = kn.weighted_moments(w, x, y)
     half = 0.5 * (sxx + syy)
     major = half + math.sqrt(max(0.0, 0.25 * (sxx - syy) ** 2 + sxy * sxy))
     return mx, my, math.sqrt(max(0.0, sxx + syy)), math.sqrt(max(0.0, major))

@@ -227,3 +227,20 @@ def warm_up() -> None:
     bayes_update(p.copy(), p, 0, 0.5, 1.0)
     reweight(p.copy(), p, 1.0)
     entropy_change(p, np.full((2, 2, 2), 0.5), np.array([0, -1]), 1.0, 1.0, 0.0, np.empty(2))
+
+
+@njit(cache=True)
+def weighted_moments(w, x, y):
+    """(Σ w x, Σ w y, Σ w dx², Σ w dy², Σ w dx dy) with d = r − the weighted mean, in two passes over
+    the points and no temporary array (``encounter.spread`` runs at every sample of a peer)."""
+    mx = my = 0.0
+    for i in range(w.shape[0]):
+        mx += w[i] * x[i]
+        my += w[i] * y[i]
+    sxx = syy = sxy = 0.0
+    for i in range(w.shape[0]):
+        dx, dy = x[i] - mx, y[i] - my
+        sxx += w[i] * (dx * dx)
+        syy += w[i] * (dy * dy)
+        sxy += w[i] * (dx * dy)
+    return mx, my, sxx, syy, sxy
