@@ -133,8 +133,14 @@ def _plume_map(r: dict[str, dict]) -> str:
     out += _outcome_table(list(zip(labels, docs, strict=True)),
                           (("worker s / mission", _per_mission_s), ("load", lambda d: f"{d['machine']['load_before'][0]:.1f}")))
     bench = r.get("bench")
-    if bench is not None and bench["summary"].get("plume_map_tick_us") is not None:
-        out += ["", f"The map's update costs {bench['summary']['plume_map_tick_us']:.1f} µs per tick "
+    b = bench["summary"] if bench is not None else {}
+    if b.get("plume_map_tick_mean_us") is not None:
+        out += ["", f"The map's update costs {b['plume_map_tick_mean_us']:.1f} µs per tick on average "
+                    f"({b['plume_map_tick_ratio']:.2f}× the mission's tick without it; the exact update "
+                    f"{b['plume_map_exact_tick_mean_us']:.1f} µs; in a worker of `cpt montecarlo` "
+                    f"{b['plume_map_worker_tick_mean_us']:.1f} µs; `results/bench.json`)."]
+    elif b.get("plume_map_tick_us") is not None:
+        out += ["", f"The map's update costs {b['plume_map_tick_us']:.1f} µs per tick "
                     f"(`plume_map_tick_us`, `results/bench.json`)."]
     return "\n".join(out + ["", _prov(docs + ([bench] if bench else []))])
 
