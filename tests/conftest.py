@@ -212,3 +212,27 @@ def install_example(tmp_path_factory):
         return sites[example]
 
     return _install
+
+
+@pytest.fixture
+def ctrl_c():
+    """Ctrl-C a running ``cpt launch --json`` the way a user does and read its aborted result:
+    ``ctrl_c(launcher, step)`` -> (the mission JSON, stderr). ``step`` keeps the test's side of the
+    graph going while the launcher stops (its vehicle streams, its executor). The launcher must end
+    with exit 0, the mission aborted "interrupted (Ctrl-C)", and no traceback."""
+    import json
+    import signal
+
+    from cpt_ros.waits import DEADLINE_S, wait_until
+
+    def stop(launcher: subprocess.Popen, step) -> tuple[dict, str]:
+        launcher.send_signal(signal.SIGINT)
+        wait_until(lambda: launcher.poll() is not None, "the launcher's exit after Ctrl-C", step)
+        out, err = launcher.communicate(timeout=DEADLINE_S)
+        assert launcher.returncode == 0, err[-2000:]
+        result = json.loads(out)
+        assert result["mission_state"] == "aborted" and result["aborted"] == "interrupted (Ctrl-C)", result
+        assert "Traceback" not in err
+        return result, err
+
+    return stop

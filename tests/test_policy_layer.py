@@ -150,11 +150,10 @@ def test_the_policy_layer_through_the_graph_equals_the_runner(site, ros_domain, 
 
 
 def test_the_policy_layer_commands_a_vehicle_on_its_topics_and_hands_back_on_ctrl_c(site, ros_context, ros_domain,
-                                                                                   tmp_path):
+                                                                                   tmp_path, ctrl_c):
     """``cpt launch --no-sim`` (tests/test_vehicle.py's hand-back case, the policy's strategy): on a
     vehicle's own topics the policy's node commands the vehicle with the policy's action (up-flow
     against the current, then across it: no detection comes); Ctrl-C aborts, with a hold."""
-    import signal
 
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
@@ -165,7 +164,7 @@ def test_the_policy_layer_commands_a_vehicle_on_its_topics_and_hands_back_on_ctr
 
     from cpt_bringup import procs
     from cpt_interfaces.msg import GuidanceCommand
-    from cpt_ros.waits import DEADLINE_S, wait_until
+    from cpt_ros.waits import wait_until
 
     remaps = ["/nav/odom:=/auv/odom", "/sensors/current:=/auv/current", "/sensors/fluorometer:=/auv/fluorometer"]
     launcher = subprocess.Popen(
@@ -211,14 +210,8 @@ def test_the_policy_layer_commands_a_vehicle_on_its_topics_and_hands_back_on_ctr
         commanded = ours()
         assert all(g.speed == 2.0 for g in commanded)
         assert abs(commanded[0].heading) == pytest.approx(math.pi)  # up-flow, against the +x current
-        launcher.send_signal(signal.SIGINT)
-        wait_until(lambda: launcher.poll() is not None, "the launcher's exit after Ctrl-C", drive)
-        out, err = launcher.communicate(timeout=DEADLINE_S)
+        ctrl_c(launcher, drive)
     finally:
         if launcher.poll() is None:
             procs.stop(launcher)
-    assert launcher.returncode == 0, err[-2000:]
-    result = json.loads(out)
-    assert result["mission_state"] == "aborted" and result["aborted"] == "interrupted (Ctrl-C)", result
     assert guidance[-1].behavior == "hold" and guidance[-1].speed == 0.0
-    assert "Traceback" not in err

@@ -136,10 +136,9 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
 
 
 def test_ctrl_c_aborts_and_the_arbiter_hands_back_with_a_hold_at_the_vehicle_heading(ros_context, ros_domain,
-                                                                                     tmp_path):
+                                                                                     tmp_path, ctrl_c):
     """Ctrl-C mid-mission: the launcher aborts, the arbiter's last command is a hold (speed 0, the vehicle's
     heading 1.2 rad), never a heading-0 safe stop before navigation; JSON and exit code say so."""
-    import signal
 
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
@@ -204,19 +203,14 @@ def test_ctrl_c_aborts_and_the_arbiter_hands_back_with_a_hold_at_the_vehicle_hea
                    drive, procs=[launcher], detail=lambda: [g.behavior for g in guidance[-5:]])
         stops = [g.heading for g in guidance if g.behavior in ("stop", "hold")]
         assert all(h == pytest.approx(yaw, abs=1e-6) for h in stops), stops  # a stop holds the vehicle's heading
-        launcher.send_signal(signal.SIGINT)
-        wait_until(lambda: launcher.poll() is not None, "the launcher's exit after Ctrl-C", drive)
-        out, err = launcher.communicate(timeout=DEADLINE_S)
+        result, err = ctrl_c(launcher, drive)
     finally:
         if launcher.poll() is None:
             procs.stop(launcher)
-    assert launcher.returncode == 0, err[-2000:]
-    result = json.loads(out)
-    assert result["mission_state"] == "aborted" and result["aborted"] == "interrupted (Ctrl-C)", result
     assert result["mission_complete"] is False and "seed" not in result
     last = guidance[-1]
     assert last.behavior == "hold" and last.speed == 0.0 and last.heading == pytest.approx(yaw, abs=1e-6)
-    assert "Traceback" not in err and "deprecated" not in err
+    assert "deprecated" not in err
 
 
 @pytest.mark.parametrize("args, words", [
