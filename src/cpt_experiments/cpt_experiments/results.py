@@ -186,7 +186,7 @@ def by_name(names: list[str] | None) -> list[Batch]:
 
 # ------------------------------------------------------------------------------------ provenance
 def _repo() -> Path:
-    return Path(__file__).resolve().parents[4]
+    return Path(__file__).resolve().parents[3]  # src/cpt_experiments/cpt_experiments/results.py -> the checkout
 
 
 def _git(repo: Path, *args: str) -> str | None:

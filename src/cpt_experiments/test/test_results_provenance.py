@@ -3,6 +3,7 @@ named by paper.yaml's '# tuned on seeds' comments."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 
 import pytest
@@ -78,3 +79,12 @@ def test_a_tuning_run_does_not_count_the_values_it_chose_as_its_own_tuning():
             "  surge_spiral:\n    spiral_gap: 4.0  # tuned on seeds 99 (results/tune_surge_spiral.json): best\n")
     (cast,) = R.by_name(["tune_surge_cast"])
     assert R.tuned_on(cast, text) == [] and R.tuning_seeds(text, exclude="tune_surge_cast") == {"surge_spiral": [99]}
+
+
+def test_the_checkout_this_module_runs_from_is_the_one_it_names():
+    # a results file produced from this checkout names its src/ tree, never the 'cpt <version>'
+    # fallback (after the package split one parent too many made every batch's version that)
+    repo = R._repo()
+    assert (repo / "src" / "cpt_experiments" / "cpt_experiments" / "results.py").is_file(), repo
+    if (repo / ".git").exists():
+        assert re.fullmatch(r"[0-9a-f]{40}(-dirty)?", R.code_version(allow_dirty=True))
