@@ -82,7 +82,7 @@ def main() -> None:
     parts["per-cell pass, misses (vectorised)"] = miss - mu
     parts["per-cell pass, a detection (libm)"] = det - mu
     parts["presence transition + Bayes"] = best_us(
-        lambda: kn.transition_and_observe(st, h.copy(), c.copy(), pm._hsum.copy(), 0.1, 1, 2.0, 0.1, ix, iy, False,
+        lambda: kn.transition_and_observe(st, h, c.copy(), pm._hsum.copy(), 0.1, 1, 2.0, 0.1, ix, iy, False,
                                           pm._prm, pm._em, pm._work), k, a.reps)
     parts["presence release term (1600 expm1)"] = best_us(lambda: kn.presence_release(st[2], 1.0, pm._em), k, a.reps)
     print(f"kernels at the full window ({L} transitions, {ny} x {nx} cells):")
