@@ -41,6 +41,7 @@ tick with its own μ, the exact update (docs/performance.md says what that chang
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -137,6 +138,22 @@ class GridInfo(NamedTuple):
     height: int
 
 
+@functools.cache
+def _warm_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel of an update once per process, when the first
+    map is built: misses are scored only once per evidence_period, so the first scoring would
+    otherwise compile in the middle of a mission (seconds on a fresh clone: a node stalls, a lockstep
+    graph waits). A one-cell map, a miss, then a detection: both paths of the scoring."""
+    warm = PlumeMap.__new__(PlumeMap)
+    warm.params = PlumeMapParams(x_min=0.0, x_max=1.0, y_min=0.0, y_max=1.0, cell=1.0, evidence_period=0.0)
+    warm.nx = warm.ny = 1
+    warm._log_prior = np.zeros((1, 1))
+    warm._flow = FlowFilter(warm.params.flow_tau)
+    warm.reset()
+    for k, hit in enumerate((False, True)):
+        warm.update(Sensing(0.1 * k, 0.5, 0.5, 0.0, 1.0, 0.0, 0.0), hit)
+
+
 class PlumeMap:
     """HMM plume map: ``update`` once per control tick; maps as (ny, nx) arrays.
 
@@ -166,6 +183,7 @@ class PlumeMap:
             self._log_prior = np.log(prior / prior.sum())
         self._flow = FlowFilter(p.flow_tau)
         self.reset()
+        _warm_kernels()
 
     def reset(self) -> None:
         self._flow.reset()
