@@ -362,17 +362,19 @@ def test_a_map_runs_every_blas_of_its_process_on_one_thread():
     assert all(n == 1 for _, n in pools), pools
 
 
-def test_building_a_map_compiles_every_kernel_of_an_update_so_no_tick_compiles():
+def test_a_maps_first_tick_compiles_every_kernel_of_an_update_so_no_later_tick_compiles():
     # misses are scored once per evidence_period: the first scoring would compile mid-mission (on a
-    # fresh clone 5.7 s at tick 10, stalling a node); a new process must have them all after PlumeMap()
+    # fresh clone 5.7 s at tick 10, stalling a node); a new process must have them all after tick 0
     import subprocess
     import sys
 
     code = ("from cpt_behaviors.core import plume_map_kernels as kn\n"
             "from cpt_behaviors.core.plume_map import PlumeMap\n"
+            "from cpt_behaviors.core.types import Sensing\n"
+            "pm = PlumeMap()\n"
             "before = [f.__name__ for f in (kn.score, kn.presence_release, kn.transition_and_observe) if f.signatures]\n"
-            "PlumeMap()\n"
+            "pm.update(Sensing(0.0, 50.0, 0.0, 0.0, 2.0, 0.0, 0.0), False)\n"
             "after = [f.__name__ for f in (kn.score, kn.presence_release, kn.transition_and_observe) if f.signatures]\n"
-            "print(before, after)\n")
+            "print(before, after, pm.n_scorings)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True).stdout
-    assert out.strip() == "[] ['score', 'presence_release', 'transition_and_observe']", out
+    assert out.strip() == "[] ['score', 'presence_release', 'transition_and_observe'] 0", out

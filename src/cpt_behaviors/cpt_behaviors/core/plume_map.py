@@ -41,7 +41,6 @@ tick with its own μ, the exact update (docs/performance.md says what that chang
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -138,12 +137,17 @@ class GridInfo(NamedTuple):
     height: int
 
 
-@functools.cache
+_kernels_warm = False  # set once this process has run every kernel of an update
+
+
 def _warm_kernels() -> None:
-    """Compile (or load from numba's cache) every kernel of an update once per process, when the first
-    map is built: misses are scored only once per evidence_period, so the first scoring would
+    """Compile (or load from numba's cache) every kernel of an update once per process, at a map's
+    first tick: misses are scored only once per evidence_period, so the first scoring would
     otherwise compile in the middle of a mission (seconds on a fresh clone: a node stalls, a lockstep
-    graph waits). A one-cell map, a miss, then a detection: both paths of the scoring."""
+    graph waits). Not when the map is built: a node builds it before its endpoints exist, and a
+    cold cache's ~13 s there kept them from matching. A one-cell map, a miss, then a detection."""
+    global _kernels_warm
+    _kernels_warm = True  # first: the warm-up map's own first tick must not come back here
     warm = PlumeMap.__new__(PlumeMap)
     warm.params = PlumeMapParams(x_min=0.0, x_max=1.0, y_min=0.0, y_max=1.0, cell=1.0, evidence_period=0.0)
     warm.nx = warm.ny = 1
@@ -183,7 +187,6 @@ class PlumeMap:
             self._log_prior = np.log(prior / prior.sum())
         self._flow = FlowFilter(p.flow_tau)
         self.reset()
-        _warm_kernels()
 
     def reset(self) -> None:
         self._flow.reset()
@@ -256,6 +259,8 @@ class PlumeMap:
         """One tick: transition by the filtered measured flow since the last update, then the
         binary observation (detection / non-detection) at the vehicle's cell: the presence map at
         once, the source likelihood at ``evidence_period`` (compiled in ``plume_map_kernels``)."""
+        if not _kernels_warm:
+            _warm_kernels()  # the first tick compiles all of them, not a scoring ~10 ticks in
         p = self.params
         u, v = self._flow.update(s.t, s.flow_u, s.flow_v)
         h = 0.0 if self._t is None else s.t - self._t
