@@ -148,12 +148,7 @@ def _warm_kernels() -> None:
     cold cache's ~13 s there kept them from matching. A one-cell map, a miss, then a detection."""
     global _kernels_warm
     _kernels_warm = True  # first: the warm-up map's own first tick must not come back here
-    warm = PlumeMap.__new__(PlumeMap)
-    warm.params = PlumeMapParams(x_min=0.0, x_max=1.0, y_min=0.0, y_max=1.0, cell=1.0, evidence_period=0.0)
-    warm.nx = warm.ny = 1
-    warm._log_prior = np.zeros((1, 1))
-    warm._flow = FlowFilter(warm.params.flow_tau)
-    warm.reset()
+    warm = PlumeMap(PlumeMapParams(x_min=0.0, x_max=1.0, y_min=0.0, y_max=1.0, cell=1.0, evidence_period=0.0))
     for k, hit in enumerate((False, True)):
         warm.update(Sensing(0.1 * k, 0.5, 0.5, 0.0, 1.0, 0.0, 0.0), hit)
 
