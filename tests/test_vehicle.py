@@ -2,7 +2,7 @@
 
 The vehicle (``tests/vehicle_sim_child.py``, its own plume and kinematics, no cpt code) publishes a raw
 Float32 fluorometer with noise below zero at 1 Hz, a TwistStamped current at 1 Hz with 0.3 s latency,
-best-effort odometry at 10 Hz and its own /clock at 8x real time. cpt reads them through the scenario's
+best-effort odometry at 10 Hz and its own /clock at up to 8x real time, each step waiting for cpt's answer to it. cpt reads them through the scenario's
 adapters and calibration, declares the source, brings the vehicle home and hands it back with a hold.
 """
 
@@ -27,7 +27,11 @@ from cpt_ros.waits import DEADLINE_S, DiagnosticsLog, wait_until
 pytestmark = pytest.mark.graph
 HERE = __import__("pathlib").Path(__file__).resolve().parent
 SOURCE, HOME = (20.0, 0.0), (80.0, -30.0)
-RATE = 8.0
+RATE = 8.0  # the vehicle's clock, x real time, at most: it waits for cpt's answer to each step (SYNC_S)
+# a step waits at most this many s of wall time for its guidance (vehicle_sim_child.py's --sync): free-running,
+# the graph behind beside CI's other work answered seconds of sim time late, the vehicle stopped or
+# overshot, and missions took 480-840 s of sim time instead of ~180 (a CI run's wall bound failed on it)
+SYNC_S = 2.0
 VEHICLE_SETS = [
     "sensors.fluorometer.msg_type=std_msgs/Float32", "sensors.fluorometer.offset=0.05",
     "sensors.fluorometer.gain=1000",  # volts -> concentration units: 1 mV per unit above the 0.05 V dark offset
@@ -36,10 +40,15 @@ VEHICLE_SETS = [
     # the derived maximum ages (1 Hz sensors 3.0 s, 10 Hz odometry 0.75 s) and the arbiter's command
     # timeout (0.5 s) are 375, 94 and 62 ms of wall time at 8x: on a shared 2-core machine the nodes'
     # scheduling alone exceeds them (docs/vehicle.md, "6. Clock": raise them with the clock's rate). 4.0 s = 500 ms of wall
-    # time; 2.0 s gave 2 stale ticks with a second `make test` running beside this one (load ~8)
+    # time at 8x; 2.0 s gave 2 stale ticks, free-running, with a second `make test` running beside this one (load ~8)
     "sensors.max_age.odom=4.0", "sensors.max_age.current=4.0", "sensors.max_age.fluorometer=4.0",
     "mission.command_timeout=4.0",
 ]
+# the mission's bound is on the vehicle's clock, as a mission's is: the vehicle ends its run after this
+# many sim s (6x the ~180 s a mission takes idle, 3x the most seen under load); the wall deadline is for
+# a hang only (within pytest-timeout's 600)
+T_END_SIM = 1200.0
+HANG_S = 540.0
 REMAPS = ["/nav/odom:=/auv/odom", "/sensors/current:=/auv/current", "/sensors/fluorometer:=/auv/fluorometer"]
 LAYER_NODES = ("cpt_find_plume", "cpt_maintain_plume", "cpt_reacquire_plume", "cpt_declare_source", "cpt_geofence")
 
@@ -63,7 +72,7 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
     t_wall = time.monotonic()
     launcher = subprocess.Popen(
         [sys.executable, "-m", "cpt_bringup.cli.main", "launch", "--no-sim", "--use-sim-time", "--json",
-         "--domain", str(ros_domain), "--run-dir", str(tmp_path / "run"), "--timeout", "80",
+         "--domain", str(ros_domain), "--run-dir", str(tmp_path / "run"),
          *[a for r in REMAPS for a in ("--remap", r)], *[a for s in VEHICLE_SETS for a in ("--set", s)]],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=procs.ros_env(ros_domain))
     vehicle = None
@@ -89,12 +98,17 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
         wait_until(lambda: node.count_publishers(guidance_topic) >= 1 and node.count_subscribers("/auv/odom") >= 7,
                    "the graph up", step, procs=[launcher], detail=lambda: _stderr(launcher))
         vehicle = subprocess.Popen([sys.executable, str(HERE / "vehicle_sim_child.py"), "--rate", str(RATE),
+                                    "--t-end", str(T_END_SIM), "--sync", str(SYNC_S),
                                     "--report", str(tmp_path / "vehicle.json")],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                    env=procs.ros_env(ros_domain))
-        # a deadline for a hang only: the launcher's --timeout (80 s) ends the mission
-        wait_until(lambda: launcher.poll() is not None, "the mission's end", step, deadline_s=80 + 2 * DEADLINE_S)
-        out, err = launcher.communicate(timeout=DEADLINE_S)
+        # the mission ends by itself, or the vehicle's clock runs out (T_END_SIM): no wall-time bound
+        wait_until(lambda: launcher.poll() is not None or vehicle.poll() is not None, "the mission's end", step,
+                   deadline_s=HANG_S)
+        if launcher.poll() is None and (vehicle.returncode != 0 or json.loads(
+                (tmp_path / "vehicle.json").read_text())["mission_state"] not in ("complete", "aborted")):
+            procs.stop(launcher, (DEADLINE_S, 5.0))  # out of sim time: Ctrl-C aborts, the JSON still comes
+        out, err = launcher.communicate(timeout=DEADLINE_S)  # (a vehicle that saw the end leaves before it)
         vehicle.wait(timeout=DEADLINE_S)
     finally:
         for p in (launcher, vehicle):
@@ -104,9 +118,15 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
     assert launcher.returncode == 0, err[-3000:]
     result = json.loads(out)
     report = json.loads((tmp_path / "vehicle.json").read_text())
+    post_mortem = {"counters": {n: _counts(diags, n) for n in (*LAYER_NODES, "cpt_arbiter")}, "active": active,
+                   "states": states, "result": result, "vehicle": report, "wall_s": wall}
+    (tmp_path / "diagnostics.json").write_text(json.dumps(post_mortem, indent=1))  # for a failure's post-mortem
+    summary = {k: result.get(k) for k in ("mission_state", "aborted", "t_declare_s", "t_mission_s")} | {
+        k: report.get(k) for k in ("t_sim", "wall_s", "mission_state")} | {"launcher_wall_s": round(wall, 1)}
 
     # the launcher's JSON: complete, relative times, nothing that needs a simulator's truth, no seed
-    assert result["mission_complete"] is True and result["mission_state"] == "complete" and result["aborted"] is None
+    assert result["mission_complete"] is True and result["mission_state"] == "complete" and result["aborted"] is None, (
+        summary, err[-2000:])
     assert result["t_declare_s"] is not None and result["t_mission_s"] > result["t_declare_s"] > 0
     assert result["outcome"] is None and result["error_m"] is None and "seed" not in result
     declared_error = math.dist(result["declared"], SOURCE)
@@ -122,8 +142,6 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
 
     # no stale ticks and no flapping to a safe stop once the sensors are in
     stale = {n: _counts(diags, n).get("stale ticks", 0) for n in LAYER_NODES}
-    (tmp_path / "diagnostics.json").write_text(json.dumps(  # for a post-mortem of a failure
-        {"counters": {n: _counts(diags, n) for n in (*LAYER_NODES, "cpt_arbiter")}, "active": active}, indent=1))
     assert sum(stale.values()) == 0, {n: _counts(diags, n) for n in LAYER_NODES}
     first = next(i for i, a in enumerate(active) if a != "stop")
     assert "stop" not in active[first:], (active, _counts(diags, "cpt_arbiter"))  # a safe stop = nothing fresh
@@ -132,7 +150,7 @@ def test_outside_vehicle_simulator_on_sim_time_declares_and_comes_home(ros_conte
     switches = sum(1 for a, b in zip(active, active[1:], strict=False) if a != b)
     print(f"declared error {declared_error:.2f} m, home {home_dist:.2f} m, stale ticks {sum(stale.values())}, "
           f"{switches} behavior switches, wall {wall:.1f} s, "
-          f"mission {result['t_mission_s']:.0f} s of sim time")  # the wall time is a figure, not a claim
+          f"mission {result['t_mission_s']:.0f} s of sim time, steps waited out {report['unsynced_steps']}")  # the wall time is a figure, not a claim
 
 
 def test_ctrl_c_aborts_and_the_arbiter_hands_back_with_a_hold_at_the_vehicle_heading(ros_context, ros_domain,

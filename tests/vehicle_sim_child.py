@@ -10,7 +10,15 @@ What an AUV integrator's own simulator looks like to cpt: its own steady plume a
 
 It follows /cpt/guidance over ground (1 rad/s turn rate, 4 m/s), stops on guidance older than 1 s, and
 once cpt/mission_state says complete or aborted it runs 3 s more and writes a JSON report (its true
-track's end, the last guidance, the active behaviors seen) to ``--report``.
+track's end, the last guidance, the active behaviors seen, the steps it waited out) to ``--report``.
+
+``--sync S``: a step waits (at most S s of wall time) for the controller's answer to it, a guidance
+stamped at that step's clock, as a simulator in lockstep with its controller does (Gazebo's and
+Stonefish's synchronous modes). Free-running faster than real time on a shared machine, the controller's
+wall-time latency is multiplied by the clock's rate: at 8x beside CI's other work its answers came
+seconds of sim time late, the vehicle stopped or overshot and a mission took 2-5x its idle sim time.
+Meant for a controller ticking at the vehicle's 10 Hz step; before the first answer and after the
+mission's end the vehicle free-runs.
 """
 
 from __future__ import annotations
@@ -58,6 +66,8 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=8.0, help="sim seconds per wall second")
     ap.add_argument("--start", type=float, nargs=2, default=(80.0, -30.0))
     ap.add_argument("--t-end", type=float, default=900.0, help="sim s at most")
+    ap.add_argument("--sync", type=float, default=0.0, metavar="S",
+                    help="wall s a step waits for its guidance (0: free-running)")
     ap.add_argument("--report", required=True)
     args = ap.parse_args()
     rng = random.Random(7)
@@ -67,11 +77,12 @@ def main() -> int:
     odom_pub = node.create_publisher(Odometry, "/auv/odom", qos_profile_sensor_data)
     cur_pub = node.create_publisher(TwistStamped, "/auv/current", RELIABLE)
     fl_pub = node.create_publisher(Float32, "/auv/fluorometer", RELIABLE)
-    state = {"guidance": None, "g_t": -1.0, "mission_state": None, "active": []}
+    state = {"guidance": None, "g_t": -1.0, "g_stamp": -1, "mission_state": None, "active": []}
 
     def on_guidance(m: GuidanceCommand) -> None:
         state["guidance"] = m
         state["g_t"] = t
+        state["g_stamp"] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
 
     node.create_subscription(GuidanceCommand, "/cpt/guidance", on_guidance, RELIABLE)
     node.create_subscription(String, "/cpt/mission_state", lambda m: state.update(mission_state=m.data), LATCHED)
@@ -82,6 +93,7 @@ def main() -> int:
     t = t0
     pending: list[tuple[float, TwistStamped]] = []  # current samples waiting out their latency
     end_at = None
+    synced = unsynced = 0
     wall0 = wall_start = time.monotonic()
     k = 0
     while rclpy.ok() and t - t0 < args.t_end:
@@ -106,6 +118,14 @@ def main() -> int:
             fl_pub.publish(Float32(data=volts))
         while pending and pending[0][0] <= t + 1e-9:
             cur_pub.publish(pending.pop(0)[1])
+        if args.sync > 0 and state["guidance"] is not None and end_at is None:  # the answer to this step
+            give_up = time.monotonic() + args.sync
+            while state["g_stamp"] < ns and time.monotonic() < give_up and rclpy.ok():
+                rclpy.spin_once(node, timeout_sec=0.01)
+            if state["g_stamp"] < ns:
+                unsynced += 1
+            else:
+                synced += 1
         # follow the guidance over ground
         g = state["guidance"]
         if g is not None and t - state["g_t"] <= 1.0:
@@ -134,7 +154,7 @@ def main() -> int:
     report = {"x": x, "y": y, "yaw": yaw, "t_sim": t - t0, "wall_s": time.monotonic() - wall_start,
               "mission_state": state["mission_state"],
               "last_guidance": None if g is None else {"behavior": g.behavior, "heading": g.heading, "speed": g.speed},
-              "active": [a for _, a in state["active"]]}
+              "active": [a for _, a in state["active"]], "synced_steps": synced, "unsynced_steps": unsynced}
     with open(args.report, "w") as f:
         json.dump(report, f)
     node.destroy_node()
