@@ -27,8 +27,12 @@ CASES = (("paper", [], range(1, 51)), ("obstacles", [], range(1, 11)), ("verify"
 
 
 def run(out_path: str) -> None:
-    from cpt_mission.mission import run_mission
-    from cpt_mission.scenario import load_scenario
+    try:  # BEFORE's layout (its worktree's packages come first on the path): the mission was in cpt_bringup
+        from cpt_bringup.core.mission import run_mission
+        from cpt_bringup.core.scenario import load_scenario
+    except ImportError:  # today's
+        from cpt_mission.mission import run_mission
+        from cpt_mission.scenario import load_scenario
 
     out = {}
     for name, sets, seeds in CASES:
