@@ -30,6 +30,7 @@ $(VENV)/.interfaces: $(VENV)/.deps src/cpt_interfaces/CMakeLists.txt src/cpt_int
 
 $(VENV)/.packages: $(VENV)/.interfaces src/package_setup.py $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/setup.cfg src/$(p)/package.xml)
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach p,$(PKGS),-e src/$(p))
+	$(BIN)/python scripts/warm_kernels.py
 	@touch $@
 
 # The main job: one full paper-scenario mission through the ROS graph (the mission's nodes composed
